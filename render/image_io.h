@@ -1,0 +1,21 @@
+// Reading photos: anything OpenImageIO reads (JPEG, PNG, TIFF, ...; 8/16-bit/float; grey,
+// RGB, RGBA, CMYK), turned upright by its EXIF orientation, as an OpenCV matrix.
+#pragma once
+
+#include <filesystem>
+#include <opencv2/core.hpp>
+#include <stdexcept>
+
+namespace feri::render {
+
+// An image that cannot be read: the message names the file and the reason.
+struct ImageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// 8-bit BGR (CV_8UC3), upright. Alpha is dropped (composited over nothing), grey replicated.
+cv::Mat read_image_bgr8(const std::filesystem::path& path);
+// 32-bit float BGR in [0, 1] (CV_32FC3), upright; high bit depths keep their precision.
+cv::Mat read_image_bgr32f(const std::filesystem::path& path);
+
+}  // namespace feri::render

@@ -1,0 +1,37 @@
+// Face detection (dlib's HOG detector) and dlib's 68-point shape predictor.
+// The 100 MB predictor loads once per LandmarkDetector; reuse one for many photos.
+#pragma once
+
+#include <filesystem>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <vector>
+
+namespace feri::render {
+
+struct DetectedFace {
+  cv::Rect box;          // image pixels
+  double score = 0;      // detector confidence
+};
+
+class LandmarkDetector {
+ public:
+  // Loads the shape predictor (default: feri::data::require(Item::DlibLandmarks)).
+  // Throws std::runtime_error naming the file when it cannot be loaded.
+  explicit LandmarkDetector(const std::filesystem::path& predictor = {});
+  ~LandmarkDetector();
+  LandmarkDetector(LandmarkDetector&&) noexcept;
+  LandmarkDetector& operator=(LandmarkDetector&&) noexcept;
+
+  // Faces in an 8-bit BGR image, largest first. Small images are upsampled once so that
+  // faces down to ~40 px are found.
+  std::vector<DetectedFace> detect(const cv::Mat& bgr) const;
+  // The 68 iBUG landmarks of the face in `box`, image pixels.
+  std::vector<cv::Point2f> landmarks(const cv::Mat& bgr, const cv::Rect& box) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace feri::render
