@@ -1,0 +1,19 @@
+# The FAP library: standard C++ only.
+set(gen ${CMAKE_CURRENT_BINARY_DIR}/generated)
+set(spec ${PROJECT_SOURCE_DIR}/spec)
+add_custom_command(OUTPUT ${gen}/fap_table.inc
+  COMMAND ${CMAKE_COMMAND} -DIN=${spec}/faps.tsv -DOUT=${gen}/fap_table.inc -P ${PROJECT_SOURCE_DIR}/cmake/gen_fap_table.cmake
+  DEPENDS ${spec}/faps.tsv ${PROJECT_SOURCE_DIR}/cmake/gen_fap_table.cmake
+  COMMENT "Generating the FAP table from spec/faps.tsv")
+add_custom_command(OUTPUT ${gen}/feature_points.inc
+  COMMAND ${CMAKE_COMMAND} -DIN=${spec}/feature-points.tsv -DOUT=${gen}/feature_points.inc -DFIELDS=2 -P ${PROJECT_SOURCE_DIR}/cmake/gen_string_table.cmake
+  DEPENDS ${spec}/feature-points.tsv ${PROJECT_SOURCE_DIR}/cmake/gen_string_table.cmake)
+add_custom_command(OUTPUT ${gen}/visemes_expressions.inc
+  COMMAND ${CMAKE_COMMAND} -DIN=${spec}/visemes-expressions.tsv -DOUT=${gen}/visemes_expressions.inc -DFIELDS=4 -P ${PROJECT_SOURCE_DIR}/cmake/gen_string_table.cmake
+  DEPENDS ${spec}/visemes-expressions.tsv ${PROJECT_SOURCE_DIR}/cmake/gen_string_table.cmake)
+
+add_library(fap STATIC
+  table.cpp fapu.cpp rate.cpp format.cpp reader.cpp writer.cpp resolver.cpp encoder.cpp
+  ${gen}/fap_table.inc ${gen}/feature_points.inc ${gen}/visemes_expressions.inc)
+target_include_directories(fap PUBLIC ${PROJECT_SOURCE_DIR} PRIVATE ${gen})
+target_link_libraries(fap PRIVATE feri_warnings)

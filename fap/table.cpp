@@ -1,0 +1,67 @@
+// The FAP, feature-point, viseme and expression tables, generated from spec/*.tsv.
+#include <charconv>
+#include <string>
+
+#include "fap/fap.h"
+
+namespace fap {
+namespace {
+
+constexpr FapInfo kFaps[kNumFaps] = {
+#include "fap_table.inc"
+};
+
+struct NameRow {
+  const char *kind, *number, *name, *description;
+};
+constexpr NameRow kNames[] = {
+#include "visemes_expressions.inc"
+};
+
+constexpr FeaturePointInfo kFeaturePoints[] = {
+#include "feature_points.inc"
+};
+
+const char* find_name(std::string_view kind, int n) {
+  for (const NameRow& r : kNames)
+    if (kind == r.kind && std::to_string(n) == r.number) return r.name;
+  return "";
+}
+
+}  // namespace
+
+std::span<const FapInfo, kNumFaps> fap_table() { return std::span<const FapInfo, kNumFaps>(kFaps); }
+
+const FapInfo& fap_info(int number) {
+  if (number < 1 || number > kNumFaps) throw std::out_of_range("FAP number " + std::to_string(number) + " is not in 1..68");
+  return kFaps[number - 1];
+}
+
+int find_fap(std::string_view s) {
+  int n = 0;
+  auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), n);
+  if (ec == std::errc() && end == s.data() + s.size()) return (n >= 1 && n <= kNumFaps) ? n : 0;
+  for (const FapInfo& f : kFaps)
+    if (s == f.name) return f.number;
+  return 0;
+}
+
+const char* unit_name(Unit u) {
+  switch (u) {
+    case Unit::IRISD: return "IRISD";
+    case Unit::ES: return "ES";
+    case Unit::ENS: return "ENS";
+    case Unit::MNS: return "MNS";
+    case Unit::MW: return "MW";
+    case Unit::AU: return "AU";
+    case Unit::None: break;
+  }
+  return "-";
+}
+
+const char* viseme_name(int v) { return find_name("viseme", v); }
+const char* expression_name(int e) { return find_name("expression", e); }
+
+std::span<const FeaturePointInfo> feature_point_table() { return kFeaturePoints; }
+
+}  // namespace fap

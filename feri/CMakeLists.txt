@@ -1,0 +1,1 @@
+# The wrinkle model (FERI): tracking, curves, masks, ratio images, PCA, SVR.

@@ -1,0 +1,78 @@
+#include "render/image_io.h"
+
+#include <OpenImageIO/imagebuf.h>
+#include <OpenImageIO/imagebufalgo.h>
+#include <opencv2/imgproc.hpp>
+#include <system_error>
+
+namespace feri::render {
+namespace fs = std::filesystem;
+namespace {
+
+[[noreturn]] void fail(const fs::path& path, const std::string& why) {
+  throw ImageError(path.string() + ": cannot read the image: " + why);
+}
+
+// Decodes to float RGB in [0, 1], upright. Float keeps 16-bit sources exact enough.
+cv::Mat read_rgb32f(const fs::path& path) {
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) fail(path, "it is a directory");
+  if (!fs::exists(path, ec)) fail(path, "no such file");
+  OIIO::ImageBuf in(path.string());
+  // Force a full decode now so that a truncated or corrupt file fails here, not later.
+  if (!in.read(0, 0, true, OIIO::TypeDesc::FLOAT) || in.has_error()) {
+    std::string e = in.geterror();
+    if (e.empty()) e = OIIO::geterror();
+    fail(path, e.empty() ? "not an image OpenImageIO can read" : e);
+  }
+  // libjpeg reports a truncated file only as a warning; OIIO passes it through as an error
+  // string after a "successful" read.
+  if (std::string e = OIIO::geterror(); !e.empty()) fail(path, e);
+
+  OIIO::ImageBuf up = OIIO::ImageBufAlgo::reorient(in);
+  if (up.has_error()) fail(path, up.geterror());
+  const OIIO::ImageSpec& spec = up.spec();
+  const int w = spec.width, h = spec.height, nc = spec.nchannels;
+  if (w <= 0 || h <= 0 || nc <= 0) fail(path, "empty image");
+
+  cv::Mat all(h, w, CV_32FC(std::min(nc, 4)));
+  OIIO::ROI roi(spec.x, spec.x + w, spec.y, spec.y + h, 0, 1, 0, std::min(nc, 4));
+  if (!up.get_pixels(roi, OIIO::TypeDesc::FLOAT, all.data)) fail(path, up.geterror());
+
+  const bool cmyk = nc >= 4 && spec.channelnames.size() >= 4 && spec.channelnames[0] == "C" &&
+                    spec.channelnames[1] == "M" && spec.channelnames[2] == "Y" && spec.channelnames[3] == "K";
+  cv::Mat rgb(h, w, CV_32FC3);
+  for (int y = 0; y < h; ++y) {
+    const float* s = all.ptr<float>(y);
+    cv::Vec3f* d = rgb.ptr<cv::Vec3f>(y);
+    const int step = all.channels();
+    for (int x = 0; x < w; ++x, s += step) {
+      if (cmyk) {
+        const float k = 1 - s[3];
+        d[x] = {(1 - s[0]) * k, (1 - s[1]) * k, (1 - s[2]) * k};
+      } else if (step >= 3) {
+        d[x] = {s[0], s[1], s[2]};  // alpha (4th channel) ignored: photos are opaque
+      } else {
+        d[x] = {s[0], s[0], s[0]};  // grey (and grey + alpha)
+      }
+    }
+  }
+  return rgb;
+}
+
+}  // namespace
+
+cv::Mat read_image_bgr32f(const fs::path& path) {
+  cv::Mat rgb = read_rgb32f(path), bgr;
+  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  cv::min(cv::max(bgr, 0.0), 1.0, bgr);
+  return bgr;
+}
+
+cv::Mat read_image_bgr8(const fs::path& path) {
+  cv::Mat f = read_image_bgr32f(path), out;
+  f.convertTo(out, CV_8UC3, 255.0);
+  return out;
+}
+
+}  // namespace feri::render

@@ -1,0 +1,301 @@
+#include "render/warp.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <condition_variable>
+#include <cstring>
+#include <functional>
+#include <mutex>
+#include <stdexcept>
+#include <string>
+#include <thread>
+
+namespace feri::render {
+namespace {
+
+constexpr int kSubBits = 8;               // vertex snapping: 1/256 pixel
+constexpr int64_t kSub = 1 << kSubBits;
+constexpr int kInterBits = 5;             // sample positions: 1/32 pixel (OpenCV's INTER_BITS)
+constexpr int kInterSize = 1 << kInterBits;
+constexpr int kAbBits = 10;               // OpenCV's AB_BITS: coordinates in 1/1024 before rounding
+constexpr int kAbScale = 1 << kAbBits;
+constexpr int kRoundDelta = kAbScale / kInterSize / 2;
+constexpr double kMaxCoord = 1e6;         // vertices are clamped here so products fit in int64
+
+// One destination triangle ready for rasterisation.
+struct Setup {
+  int64_t vx[3], vy[3];  // snapped destination vertices, counter-clockwise in the sense area2 > 0
+  int64_t thresh[3];     // per edge i -> i+1: 0 if pixels exactly on it are inside, else 1
+  int y0, y1;            // rows covered (inclusive), clipped to the image
+  double m[6];           // destination -> source affine map
+  bool clamp;            // the source triangle reaches the image border: clamp taps
+};
+
+inline int64_t floor_div(int64_t a, int64_t b) {  // b > 0
+  int64_t q = a / b;
+  return (a % b != 0 && a < 0) ? q - 1 : q;
+}
+inline int64_t ceil_div(int64_t a, int64_t b) {  // b > 0
+  int64_t q = a / b;
+  return (a % b != 0 && a > 0) ? q + 1 : q;
+}
+
+inline int64_t snap(float v) {
+  double d = std::clamp(double(v), -kMaxCoord, kMaxCoord);
+  return std::llround(d * double(kSub));
+}
+
+// Returns false for a degenerate triangle or one entirely outside the image.
+bool make_setup(const cv::Point2f s[3], const cv::Point2f d[3], int w, int h, Setup& out) {
+  int idx[3] = {0, 1, 2};
+  int64_t x[3], y[3];
+  for (int i = 0; i < 3; ++i) x[i] = snap(d[i].x), y[i] = snap(d[i].y);
+  int64_t area2 = (x[1] - x[0]) * (y[2] - y[0]) - (y[1] - y[0]) * (x[2] - x[0]);
+  if (area2 == 0) return false;
+  if (area2 < 0) std::swap(idx[1], idx[2]);
+  for (int i = 0; i < 3; ++i) out.vx[i] = x[idx[i]], out.vy[i] = y[idx[i]];
+  for (int i = 0; i < 3; ++i) {
+    int j = (i + 1) % 3;
+    int64_t dx = out.vx[j] - out.vx[i], dy = out.vy[j] - out.vy[i];
+    // Top-left style rule: antisymmetric in the edge direction, so of two triangles
+    // sharing an edge (traversed in opposite directions) exactly one owns its pixels.
+    bool inclusive = dy > 0 || (dy == 0 && dx < 0);
+    out.thresh[i] = inclusive ? 0 : 1;
+  }
+  int64_t ymin = std::min({out.vy[0], out.vy[1], out.vy[2]});
+  int64_t ymax = std::max({out.vy[0], out.vy[1], out.vy[2]});
+  int64_t xmin = std::min({out.vx[0], out.vx[1], out.vx[2]});
+  int64_t xmax = std::max({out.vx[0], out.vx[1], out.vx[2]});
+  int64_t ry0 = std::max<int64_t>(0, ceil_div(ymin, kSub));
+  int64_t ry1 = std::min<int64_t>(h - 1, floor_div(ymax, kSub));
+  if (ry0 > ry1 || ceil_div(xmin, kSub) > w - 1 || floor_div(xmax, kSub) < 0) return false;
+  out.y0 = int(ry0);
+  out.y1 = int(ry1);
+
+  // Affine map destination -> source from the three vertex pairs (unsnapped, in double).
+  double e1x = double(d[1].x) - d[0].x, e1y = double(d[1].y) - d[0].y;
+  double e2x = double(d[2].x) - d[0].x, e2y = double(d[2].y) - d[0].y;
+  double det = e1x * e2y - e1y * e2x;
+  if (det == 0) return false;
+  double f1x = double(s[1].x) - s[0].x, f1y = double(s[1].y) - s[0].y;
+  double f2x = double(s[2].x) - s[0].x, f2y = double(s[2].y) - s[0].y;
+  // [f1 f2] * inverse([e1 e2])
+  double i00 = e2y / det, i01 = -e2x / det, i10 = -e1y / det, i11 = e1x / det;
+  out.m[0] = f1x * i00 + f2x * i10;
+  out.m[1] = f1x * i01 + f2x * i11;
+  out.m[3] = f1y * i00 + f2y * i10;
+  out.m[4] = f1y * i01 + f2y * i11;
+  out.m[2] = s[0].x - (out.m[0] * d[0].x + out.m[1] * d[0].y);
+  out.m[5] = s[0].y - (out.m[3] * d[0].x + out.m[4] * d[0].y);
+
+  // Sample positions stay (up to rounding) inside the source triangle; keep a margin.
+  float sxmin = std::min({s[0].x, s[1].x, s[2].x}), sxmax = std::max({s[0].x, s[1].x, s[2].x});
+  float symin = std::min({s[0].y, s[1].y, s[2].y}), symax = std::max({s[0].y, s[1].y, s[2].y});
+  const float margin = 0.25f;
+  out.clamp = !(sxmin >= margin && symin >= margin && sxmax <= w - 2 - margin && symax <= h - 2 - margin);
+  return true;
+}
+
+// The span [x0, x1] of row y inside the triangle (clipped to [0, w-1]); empty if x0 > x1.
+inline void row_span(const Setup& t, int y, int w, int& x0, int& x1) {
+  int64_t lo = 0, hi = w - 1;
+  const int64_t Y = int64_t(y) << kSubBits;
+  for (int i = 0; i < 3; ++i) {
+    int j = i == 2 ? 0 : i + 1;
+    int64_t dx = t.vx[j] - t.vx[i], dy = t.vy[j] - t.vy[i];
+    // E(x) = dx*(Y - ay) - dy*(x*256 - ax) >= thresh  <=>  C - k*x >= thresh
+    int64_t c = dx * (Y - t.vy[i]) + dy * t.vx[i];
+    int64_t k = dy << kSubBits;
+    int64_t th = t.thresh[i];
+    if (k == 0) {
+      if (c < th) { x0 = 1; x1 = 0; return; }
+    } else if (k > 0) {
+      hi = std::min(hi, floor_div(c - th, k));
+    } else {
+      lo = std::max(lo, ceil_div(th - c, -k));
+    }
+  }
+  x0 = int(lo);
+  x1 = int(hi);
+}
+
+template <bool Clamp>
+void warp_span(const Setup& t, const cv::Mat& src, uchar* drow, int y, int x0, int x1) {
+  const int w = src.cols, h = src.rows;
+  const size_t step = src.step[0];
+  const uchar* base = src.data;
+  // As OpenCV's warpAffine: row offset rounded to 1/1024, column term rounded per pixel,
+  // then rounded to 1/32.
+  const int X0 = int(std::lrint((t.m[1] * y + t.m[2]) * kAbScale)) + kRoundDelta;
+  const int Y0 = int(std::lrint((t.m[4] * y + t.m[5]) * kAbScale)) + kRoundDelta;
+  const double ax = t.m[0] * kAbScale, ay = t.m[3] * kAbScale;
+  uchar* d = drow + 3 * x0;
+  for (int x = x0; x <= x1; ++x, d += 3) {
+    const int X = (X0 + int(std::lrint(ax * x))) >> (kAbBits - kInterBits);
+    const int Y = (Y0 + int(std::lrint(ay * x))) >> (kAbBits - kInterBits);
+    const int ix = X >> kInterBits, iy = Y >> kInterBits;
+    const int fx = X & (kInterSize - 1), fy = Y & (kInterSize - 1);
+    const int w00 = (kInterSize - fx) * (kInterSize - fy), w01 = fx * (kInterSize - fy);
+    const int w10 = (kInterSize - fx) * fy, w11 = fx * fy;
+    const uchar *p00, *p01, *p10, *p11;
+    if constexpr (Clamp) {
+      const int xa = std::clamp(ix, 0, w - 1), xb = std::clamp(ix + 1, 0, w - 1);
+      const int ya = std::clamp(iy, 0, h - 1), yb = std::clamp(iy + 1, 0, h - 1);
+      const uchar* ra = base + size_t(ya) * step;
+      const uchar* rb = base + size_t(yb) * step;
+      p00 = ra + 3 * xa, p01 = ra + 3 * xb, p10 = rb + 3 * xa, p11 = rb + 3 * xb;
+    } else {
+      p00 = base + size_t(iy) * step + 3 * ix;
+      p01 = p00 + 3, p10 = p00 + step, p11 = p10 + 3;
+    }
+    constexpr int kHalf = 1 << (2 * kInterBits - 1);
+    d[0] = uchar((p00[0] * w00 + p01[0] * w01 + p10[0] * w10 + p11[0] * w11 + kHalf) >> (2 * kInterBits));
+    d[1] = uchar((p00[1] * w00 + p01[1] * w01 + p10[1] * w10 + p11[1] * w11 + kHalf) >> (2 * kInterBits));
+    d[2] = uchar((p00[2] * w00 + p01[2] * w01 + p10[2] * w10 + p11[2] * w11 + kHalf) >> (2 * kInterBits));
+  }
+}
+
+}  // namespace
+
+struct Warper::Pool {
+  std::vector<std::thread> workers;
+  std::mutex m;
+  std::condition_variable wake, done;
+  uint64_t generation = 0;
+  bool stop = false;
+  int busy = 0;
+  const std::function<void(int)>* job = nullptr;
+  int tasks = 0;
+  std::atomic<int> next{0};
+
+  explicit Pool(int n) {
+    for (int i = 1; i < n; ++i) workers.emplace_back([this] { loop(); });
+  }
+  ~Pool() {
+    {
+      std::lock_guard lk(m);
+      stop = true;
+    }
+    wake.notify_all();
+    for (auto& t : workers) t.join();
+  }
+  void drain() {
+    for (int i; (i = next.fetch_add(1, std::memory_order_relaxed)) < tasks;) (*job)(i);
+  }
+  void loop() {
+    uint64_t seen = 0;
+    for (;;) {
+      {
+        std::unique_lock lk(m);
+        wake.wait(lk, [&] { return stop || generation != seen; });
+        if (stop) return;
+        seen = generation;
+      }
+      drain();
+      {
+        std::lock_guard lk(m);
+        if (--busy == 0) done.notify_one();
+      }
+    }
+  }
+  void run(int n, const std::function<void(int)>& f) {
+    if (workers.empty() || n <= 1) {
+      for (int i = 0; i < n; ++i) f(i);
+      return;
+    }
+    {
+      std::lock_guard lk(m);
+      job = &f;
+      tasks = n;
+      next.store(0, std::memory_order_relaxed);
+      busy = int(workers.size());
+      ++generation;
+    }
+    wake.notify_all();
+    drain();
+    std::unique_lock lk(m);
+    done.wait(lk, [&] { return busy == 0; });
+  }
+};
+
+Warper::Warper(int threads) {
+  if (threads <= 0) threads = int(std::max(1u, std::thread::hardware_concurrency()));
+  pool_ = std::make_unique<Pool>(threads);
+}
+Warper::~Warper() = default;
+int Warper::threads() const { return int(pool_->workers.size()) + 1; }
+
+void Warper::warp(const cv::Mat& src, std::span<const cv::Point2f> src_pts, std::span<const cv::Point2f> dst_pts,
+                  std::span<const Tri> triangles, cv::Mat& dst) {
+  if (src.type() != CV_8UC3 || src.empty()) throw std::invalid_argument("warp: the source image must be 8-bit BGR");
+  if (src_pts.size() != dst_pts.size())
+    throw std::invalid_argument("warp: " + std::to_string(src_pts.size()) + " source vertices but " +
+                                std::to_string(dst_pts.size()) + " destination vertices");
+  const int w = src.cols, h = src.rows;
+  if (dst.data == src.data && !dst.empty()) throw std::invalid_argument("warp: destination shares the source image");
+  dst.create(h, w, CV_8UC3);
+  if (dst.datastart < src.dataend && src.datastart < dst.dataend)
+    throw std::invalid_argument("warp: destination overlaps the source image");
+
+  std::vector<Setup> setups;
+  setups.reserve(triangles.size());
+  const int n = int(src_pts.size());
+  for (const Tri& t : triangles) {
+    cv::Point2f s[3], d[3];
+    bool moved = false;
+    for (int i = 0; i < 3; ++i) {
+      if (t[i] < 0 || t[i] >= n)
+        throw std::invalid_argument("warp: triangle vertex index " + std::to_string(t[i]) + " out of range (" +
+                                    std::to_string(n) + " vertices)");
+      s[i] = src_pts[t[i]];
+      d[i] = dst_pts[t[i]];
+      moved |= s[i] != d[i];
+    }
+    if (!moved) continue;  // identity map: the copied source pixels are already right
+    Setup st;
+    if (make_setup(s, d, w, h, st)) setups.push_back(st);
+  }
+
+  // Row bands, a few per thread so uneven work balances out.
+  const int nthreads = threads();
+  const int bands = std::min(h, nthreads == 1 ? 1 : nthreads * 6);
+  std::atomic<int64_t> pixels{0};
+  std::function<void(int)> job = [&](int b) {
+    const int r0 = int(int64_t(h) * b / bands), r1 = int(int64_t(h) * (b + 1) / bands);  // [r0, r1)
+    const size_t row_bytes = size_t(w) * 3;
+    if (src.isContinuous() && dst.isContinuous()) {
+      std::memcpy(dst.ptr(r0), src.ptr(r0), row_bytes * size_t(r1 - r0));
+    } else {
+      for (int y = r0; y < r1; ++y) std::memcpy(dst.ptr(y), src.ptr(y), row_bytes);
+    }
+    int64_t count = 0;
+    for (const Setup& t : setups) {
+      const int y0 = std::max(t.y0, r0), y1 = std::min(t.y1, r1 - 1);
+      for (int y = y0; y <= y1; ++y) {
+        int x0, x1;
+        row_span(t, y, w, x0, x1);
+        if (x0 > x1) continue;
+        count += x1 - x0 + 1;
+        if (t.clamp)
+          warp_span<true>(t, src, dst.ptr(y), y, x0, x1);
+        else
+          warp_span<false>(t, src, dst.ptr(y), y, x0, x1);
+      }
+    }
+    pixels.fetch_add(count, std::memory_order_relaxed);
+  };
+  pool_->run(bands, job);
+  stats_.triangles_warped = int(setups.size());
+  stats_.pixels_warped = pixels.load();
+}
+
+cv::Mat warp_mesh(const cv::Mat& src, std::span<const cv::Point2f> src_pts, std::span<const cv::Point2f> dst_pts,
+                  std::span<const Tri> triangles) {
+  Warper w(1);
+  cv::Mat out;
+  w.warp(src, src_pts, dst_pts, triangles, out);
+  return out;
+}
+
+}  // namespace feri::render
