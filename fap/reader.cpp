@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <bit>
 #include <vector>
 
 #include "fap/fap.h"
@@ -64,7 +65,7 @@ struct Reader::Impl {
   int64_t frames = 0;
   int64_t warnings = 0;
   int64_t last_number = 0;
-  int warn_count[32] = {};
+  int warn_count[16] = {};
   bool done = false;
 
   ~Impl() {
@@ -180,7 +181,7 @@ struct Reader::Impl {
     const char *b, *e;
     if (!content_line(b, e)) fail("E01", "empty file: expected a header line '<version> <name> <fps> <frames>'", nullptr, 0);
     if (line_no == 1 && e - b >= 3 && std::memcmp(b, "\xEF\xBB\xBF", 3) == 0) {
-      deviation(12, "UTF-8 byte order mark before the header", b);
+      deviation(8, "UTF-8 byte order mark before the header", b);
       b += 3;
       line_begin = b;
     }
@@ -220,7 +221,7 @@ struct Reader::Impl {
     auto rate = tok[tok.size() - 2];
     auto count = tok[tok.size() - 1];
     if (tok.size() == 3) {
-      deviation(6, "header has no name field", rate.first);
+      deviation(5, "header has no name field", rate.first);
     } else {
       header.name = std::string(tok[1].first, size_t(tok[tok.size() - 3].second - tok[1].first));
     }
@@ -248,7 +249,7 @@ struct Reader::Impl {
       header.declared = n;
     }
     if (header.version != "2.0" && header.version != "2.1")
-      deviation(5, "header version '" + header.version + "' is neither 2.0 nor 2.1", tok[0].first);
+      deviation(4, "header version '" + header.version + "' is neither 2.0 nor 2.1", tok[0].first);
   }
 
   // --- frames ------------------------------------------------------------------------
@@ -258,14 +259,39 @@ struct Reader::Impl {
     return p;
   }
 
+  // Fast path for the common shape: exactly 68 (or 69) single-digit flags separated by
+  // single blanks. Anything else, or any bad byte, goes to the careful path for its message.
+  bool mask_fast(const char* p, const char* e, Frame& f) {
+    const ptrdiff_t len = e - p;
+    if (len < 135) return false;
+    uint64_t lo = 0, hi = 0;
+    unsigned bad = 0;
+    for (int i = 0; i < 64; ++i) {
+      unsigned c = unsigned(p[2 * i]) - '0';
+      bad |= (c & ~1u) | (unsigned(p[2 * i + 1]) ^ ' ') * (i < 67);
+      lo |= uint64_t(c & 1) << i;
+    }
+    for (int i = 64; i < 68; ++i) {
+      unsigned c = unsigned(p[2 * i]) - '0';
+      bad |= (c & ~1u) | (i < 67 ? (unsigned(p[2 * i + 1]) ^ ' ') : 0u);
+      hi |= uint64_t(c & 1) << (i - 64);
+    }
+    if (bad) return false;
+    const char* q = p + 135;
+    while (q < e && is_space(*q)) ++q;
+    if (q != e && *q != '#') return false;  // a 69th flag or more: careful path
+    f.mask = std::bitset<kNumFaps>(lo) | (std::bitset<kNumFaps>(hi) << 64);
+    return true;
+  }
+
   void read_mask(const char* p, const char* e, Frame& f) {
+    if (mask_fast(p, e, f)) return;
     uint64_t lo = 0, hi = 0;  // flags 1..64 and 65..68
     int n = 0;
     for (;;) {
       while (p < e && is_space(*p)) ++p;
       if (p == e || *p == '#') break;
       const char c = *p;
-      // Fast path: a single '0' or '1' followed by a blank, a comment or the line end.
       if ((c == '0' || c == '1') && (p + 1 == e || is_space(p[1]) || p[1] == '#')) {
         if (n < 64)
           lo |= uint64_t(c - '0') << n;
@@ -286,10 +312,7 @@ struct Reader::Impl {
     }
     if (n < 68)
       fail("E06", "mask line has " + std::to_string(n) + " flags, expected 68", p);
-    for (int i = 0; i < 64; ++i)
-      if (lo >> i & 1) f.mask.set(size_t(i));
-    for (int i = 0; i < 4; ++i)
-      if (hi >> i & 1) f.mask.set(size_t(64 + i));
+    f.mask = std::bitset<kNumFaps>(lo) | (std::bitset<kNumFaps>(hi) << 64);
   }
 
   // One numeric token at p; advances p. `what` names it for messages.
@@ -340,7 +363,7 @@ struct Reader::Impl {
     while (s < e && is_space(*s)) ++s;
     double v = number(p, e, what, true);
     if (v < lo || v > hi)
-      deviation(7, what + " is " + format_g(v) + ", outside " + std::to_string(lo) + ".." + std::to_string(hi), s);
+      deviation(6, what + " is " + format_g(v) + ", outside " + std::to_string(lo) + ".." + std::to_string(hi), s);
     return int(v);
   }
 
@@ -350,7 +373,7 @@ struct Reader::Impl {
     double num = number(p, e, "the frame number", true);
     f.number = int64_t(num);
     if (frames > 0 && f.number <= last_number)
-      deviation(4, "frame number " + std::to_string(f.number) + " does not increase (previous " + std::to_string(last_number) + ")", s);
+      deviation(3, "frame number " + std::to_string(f.number) + " does not increase (previous " + std::to_string(last_number) + ")", s);
     last_number = f.number;
     if (f.mask[0]) {
       const char* n = "FAP 1 (viseme)";
@@ -368,23 +391,32 @@ struct Reader::Impl {
       f.expression.init_face = integer_field(p, e, n, "init_face", 0, 1);
       f.expression.def = integer_field(p, e, n, "expression_def", 0, 1);
     }
-    for (int i = 2; i < kNumFaps; ++i) {
-      if (!f.mask[size_t(i)]) continue;
-      // Inline integer fast path; number() handles everything else with full messages.
-      const char* q = p;
-      while (q < e && is_space(*q)) ++q;
-      bool neg = false;
-      const char* d0 = q;
-      if (q < e && *q == '-') { neg = true; ++q; d0 = q; }
-      int64_t acc = 0;
-      while (q < e && is_digit(*q) && q - d0 < 10) acc = acc * 10 + (*q++ - '0');
-      if (q > d0 && (q == e || is_space(*q) || *q == '#') && acc <= 2147483647 + int64_t(neg)) {
-        f.v[size_t(i)] = double(neg ? -acc : acc);
-        p = q;
-        continue;
+    // Low-level FAPs 3..68 in order: walk the set bits of the mask.
+    const uint64_t lo = (f.mask & std::bitset<kNumFaps>(~uint64_t(0))).to_ullong() & ~uint64_t(3);
+    const uint64_t hi = (f.mask >> 64).to_ullong();
+    uint64_t negative_lo = 0, negative_hi = 0;
+    for (int word = 0; word < 2; ++word) {
+      for (uint64_t bits = word ? hi : lo; bits; bits &= bits - 1) {
+        const int i = std::countr_zero(bits) + 64 * word;
+        // Inline integer fast path; number() handles everything else with full messages.
+        const char* q = p;
+        while (q < e && is_space(*q)) ++q;
+        const bool neg = q < e && *q == '-';
+        q += neg;
+        const char* d0 = q;
+        int64_t acc = 0;
+        while (q < e && is_digit(*q) && q - d0 < 10) acc = acc * 10 + (*q++ - '0');
+        double v;
+        if (q > d0 && (q == e || is_space(*q) || *q == '#') && acc <= 2147483647 + int64_t(neg)) {
+          v = double(neg ? -acc : acc);
+          p = q;
+        } else {
+          const FapInfo& fi = fap_table()[size_t(i)];
+          v = number(p, e, "FAP " + std::to_string(i + 1) + " (" + fi.name + ")", false);
+        }
+        f.v[size_t(i)] = v;
+        if (v < 0) (word ? negative_hi : negative_lo) |= uint64_t(1) << (i - 64 * word);
       }
-      const FapInfo& fi = fap_table()[size_t(i)];
-      f.v[size_t(i)] = number(p, e, "FAP " + std::to_string(i + 1) + " (" + fi.name + ")", false);
     }
     while (p < e && is_space(*p)) ++p;
     if (p < e && *p != '#') {
@@ -392,11 +424,24 @@ struct Reader::Impl {
       fail("E14", "frame has more values than its mask line sets (" + std::to_string(f.mask.count()) +
                       " FAPs): unexpected '" + show(p, t) + "'", p);
     }
-    for (int i = 2; i < kNumFaps; ++i)
-      if (f.mask[size_t(i)] && f.v[size_t(i)] < 0 && !fap_table()[size_t(i)].bidirectional)
-        deviation(8, "FAP " + std::to_string(i + 1) + " (" + fap_table()[size_t(i)].name + ") is unidirectional but " +
-                         format_g(f.v[size_t(i)]), s);
+    if ((negative_lo & unidirectional_lo_) | (negative_hi & unidirectional_hi_))
+      for (int i = 2; i < kNumFaps; ++i)
+        if (f.mask[size_t(i)] && f.v[size_t(i)] < 0 && !fap_table()[size_t(i)].bidirectional)
+          deviation(7, "FAP " + std::to_string(i + 1) + " (" + fap_table()[size_t(i)].name + ") is unidirectional but " +
+                           format_g(f.v[size_t(i)]), s);
   }
+
+  // Bit i set: FAP i+1 is unidirectional (values below 0 are a deviation).
+  static inline const uint64_t unidirectional_lo_ = [] {
+    uint64_t m = 0;
+    for (int i = 2; i < 64; ++i) m |= uint64_t(!fap_table()[size_t(i)].bidirectional) << i;
+    return m;
+  }();
+  static inline const uint64_t unidirectional_hi_ = [] {
+    uint64_t m = 0;
+    for (int i = 64; i < kNumFaps; ++i) m |= uint64_t(!fap_table()[size_t(i)].bidirectional) << (i - 64);
+    return m;
+  }();
 
   bool next(Frame& f) {
     if (done) return false;

@@ -14,7 +14,7 @@ namespace feri::tools {
 namespace {
 
 constexpr int kMaxPanels = 16;
-constexpr int kWidth = 1200, kPanelH = 90, kLeft = 230, kRight = 20, kTop = 40, kBottom = 40;
+constexpr int kWidth = 1200, kPanelH = 90, kLeft = 250, kRight = 20, kTop = 40, kBottom = 40;
 
 const cv::Scalar kInk(40, 40, 40), kGrid(225, 225, 225), kMasked(235, 235, 250);
 const cv::Scalar kColours[] = {{180, 119, 31}, {14, 127, 255}, {44, 160, 44}, {40, 39, 214},
@@ -106,8 +106,13 @@ Action setup_plot(CLI::App& app) {
       const fap::FapInfo& fi = fap::fap_info(fapn);
       text(img, std::to_string(fapn) + " " + fi.name, {10, top + 18}, 0.45, c);
       text(img, std::string("unit ") + fap::unit_name(fi.unit), {10, top + 36}, 0.4);
-      text(img, fap::format_g(hi), {kLeft - 60, top + 12}, 0.4);
-      text(img, fap::format_g(lo), {kLeft - 60, top + h - 2}, 0.4);
+      auto right_aligned = [&](const std::string& s, int y) {
+        int base = 0;
+        int w = cv::getTextSize(s, cv::FONT_HERSHEY_SIMPLEX, 0.4, 1, &base).width;
+        text(img, s, {kLeft - 6 - w, y}, 0.4);
+      };
+      right_aligned(fap::format_g(hi), top + 12);
+      right_aligned(fap::format_g(lo), top + h - 2);
     }
     // Time axis: about 10 ticks at round seconds.
     const int axis_y = kTop + panels * kPanelH;
