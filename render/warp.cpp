@@ -290,6 +290,27 @@ void Warper::warp(const cv::Mat& src, std::span<const cv::Point2f> src_pts, std:
   stats_.pixels_warped = pixels.load();
 }
 
+cv::Mat coverage(std::span<const cv::Point2f> pts, std::span<const Tri> triangles, cv::Size size) {
+  cv::Mat count(size, CV_8U, cv::Scalar(0));
+  const int n = int(pts.size());
+  for (const Tri& t : triangles) {
+    cv::Point2f d[3];
+    for (int i = 0; i < 3; ++i) {
+      if (t[i] < 0 || t[i] >= n) throw std::invalid_argument("coverage: triangle vertex index out of range");
+      d[i] = pts[t[i]];
+    }
+    Setup st;
+    if (!make_setup(d, d, size.width, size.height, st)) continue;
+    for (int y = st.y0; y <= st.y1; ++y) {
+      int x0, x1;
+      row_span(st, y, size.width, x0, x1);
+      uchar* row = count.ptr(y);
+      for (int x = x0; x <= x1; ++x) row[x] = uchar(std::min(255, row[x] + 1));
+    }
+  }
+  return count;
+}
+
 cv::Mat warp_mesh(const cv::Mat& src, std::span<const cv::Point2f> src_pts, std::span<const cv::Point2f> dst_pts,
                   std::span<const Tri> triangles) {
   Warper w(1);

@@ -63,6 +63,10 @@ class Warper {
   Stats stats_;
 };
 
+// How many destination triangles own each pixel (CV_8U, saturating), by the same
+// rasteriser and fill rule as Warper::warp (moved or not). For tests and debugging.
+cv::Mat coverage(std::span<const cv::Point2f> pts, std::span<const Tri> triangles, cv::Size size);
+
 // One-shot convenience wrapper (creates a Warper each call; keep a Warper for video).
 cv::Mat warp_mesh(const cv::Mat& src, std::span<const cv::Point2f> src_pts, std::span<const cv::Point2f> dst_pts,
                   std::span<const Tri> triangles);
