@@ -1,0 +1,765 @@
+#include "render/video.h"
+
+extern "C" {
+#include <libavcodec/avcodec.h>
+#include <libavformat/avformat.h>
+#include <libavutil/audio_fifo.h>
+#include <libavutil/channel_layout.h>
+#include <libavutil/imgutils.h>
+#include <libavutil/opt.h>
+#include <libswresample/swresample.h>
+#include <libswscale/swscale.h>
+}
+
+#include <OpenImageIO/imageio.h>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <mutex>
+#include <numeric>
+#include <vector>
+
+namespace feri::render {
+namespace {
+
+// ---------------------------------------------------------------------------------------
+// libav diagnostics: libav's own log lines are kept (the last error-level line) and added
+// to our exception messages instead of being printed. FERI_AV_LOG=1 prints everything.
+
+std::mutex g_log_mutex;
+std::string g_last_log;
+
+void av_log_capture(void* avcl, int level, const char* fmt, va_list vl) {
+  static const bool verbose = std::getenv("FERI_AV_LOG") != nullptr;
+  if (verbose) {
+    av_log_default_callback(avcl, level, fmt, vl);
+    return;
+  }
+  if (level > AV_LOG_ERROR) return;
+  char line[1024];
+  int prefix = 1;
+  av_log_format_line2(avcl, level, fmt, vl, line, sizeof line, &prefix);
+  std::string s(line);
+  while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
+  // "[libx264 @ 0x55d0c8a4] Error ..." -> "libx264: Error ..."
+  if (s.size() > 1 && s[0] == '[') {
+    size_t at = s.find(" @ "), close = s.find("] ");
+    if (at != std::string::npos && close != std::string::npos && at < close)
+      s = s.substr(1, at - 1) + ": " + s.substr(close + 2);
+  }
+  if (s.empty()) return;
+  std::lock_guard lk(g_log_mutex);
+  g_last_log = s;
+}
+
+void init_av() {
+  static std::once_flag once;
+  std::call_once(once, [] { av_log_set_callback(av_log_capture); });
+}
+
+std::string take_log() {
+  std::lock_guard lk(g_log_mutex);
+  std::string s;
+  std::swap(s, g_last_log);
+  return s;
+}
+
+std::string av_error(int err) {
+  char buf[AV_ERROR_MAX_STRING_SIZE] = {};
+  av_strerror(err, buf, sizeof buf);
+  std::string s = buf;
+  std::string log = take_log();
+  if (!log.empty() && log.find(s) == std::string::npos) s += " (" + log + ")";
+  return s;
+}
+
+[[noreturn]] void fail(const std::string& path, const std::string& what) { throw VideoError(path + ": " + what); }
+void check(int err, const std::string& path, const std::string& what) {
+  if (err < 0) fail(path, what + ": " + av_error(err));
+}
+
+void default_warn(const std::string& s) { std::fprintf(stderr, "feri: warning: %s\n", s.c_str()); }
+
+std::string lower_extension(const std::string& path) {
+  std::string e = std::filesystem::path(path).extension().string();
+  std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  return e;
+}
+
+void validate_rate(const std::string& path, fap::Rational r) {
+  if (r.num <= 0 || r.den <= 0 || r.num > INT32_MAX || r.den > INT32_MAX)
+    fail(path, "invalid frame rate " + std::to_string(r.num) + "/" + std::to_string(r.den));
+}
+
+AVRational av_rate(fap::Rational r) {
+  AVRational q{int(r.num), int(r.den)};
+  av_reduce(&q.num, &q.den, q.num, q.den, INT32_MAX);
+  return q;
+}
+
+struct FrameDeleter {
+  void operator()(AVFrame* f) const { av_frame_free(&f); }
+};
+struct PacketDeleter {
+  void operator()(AVPacket* p) const { av_packet_free(&p); }
+};
+using FramePtr = std::unique_ptr<AVFrame, FrameDeleter>;
+using PacketPtr = std::unique_ptr<AVPacket, PacketDeleter>;
+
+FramePtr make_frame() {
+  FramePtr f(av_frame_alloc());
+  if (!f) throw std::bad_alloc();
+  return f;
+}
+PacketPtr make_packet() {
+  PacketPtr p(av_packet_alloc());
+  if (!p) throw std::bad_alloc();
+  return p;
+}
+
+// ---------------------------------------------------------------------------------------
+// Sound: any file libav reads, decoded, resampled and encoded as AAC into `out`.
+
+class AudioTrack {
+ public:
+  AudioTrack(const std::string& file, const std::string& out_path, AVFormatContext* out, int64_t bitrate)
+      : file_(file), out_path_(out_path), out_(out) {
+    check(avformat_open_input(&in_, file.c_str(), nullptr, nullptr), file, "cannot open sound file");
+    check(avformat_find_stream_info(in_, nullptr), file, "cannot read stream information");
+    const AVCodec* dec = nullptr;
+    stream_ = av_find_best_stream(in_, AVMEDIA_TYPE_AUDIO, -1, -1, &dec, 0);
+    if (stream_ < 0 || !dec) fail(file, "no audio stream that libav can decode");
+    dec_ = avcodec_alloc_context3(dec);
+    check(avcodec_parameters_to_context(dec_, in_->streams[stream_]->codecpar), file, "bad audio parameters");
+    dec_->pkt_timebase = in_->streams[stream_]->time_base;
+    check(avcodec_open2(dec_, dec, nullptr), file, "cannot open the audio decoder");
+    if (dec_->ch_layout.order == AV_CHANNEL_ORDER_UNSPEC) {
+      int n = dec_->ch_layout.nb_channels;
+      av_channel_layout_uninit(&dec_->ch_layout);
+      av_channel_layout_default(&dec_->ch_layout, n);
+    }
+
+    const AVCodec* enc = avcodec_find_encoder(AV_CODEC_ID_AAC);
+    if (!enc) fail(out_path, "this libav has no AAC encoder");
+    enc_ = avcodec_alloc_context3(enc);
+    enc_->sample_fmt = AV_SAMPLE_FMT_FLTP;
+    int rate = dec_->sample_rate > 0 ? dec_->sample_rate : 48000;
+    if (enc->supported_samplerates) {
+      bool ok = false;
+      for (const int* r = enc->supported_samplerates; *r; ++r) ok |= *r == rate;
+      if (!ok) rate = 48000;
+    }
+    enc_->sample_rate = rate;
+    av_channel_layout_default(&enc_->ch_layout, std::min(2, std::max(1, dec_->ch_layout.nb_channels)));
+    enc_->bit_rate = bitrate;
+    enc_->time_base = AVRational{1, rate};
+    if (out->oformat->flags & AVFMT_GLOBALHEADER) enc_->flags |= AV_CODEC_FLAG_GLOBAL_HEADER;
+    check(avcodec_open2(enc_, enc, nullptr), out_path, "cannot open the AAC encoder");
+
+    check(swr_alloc_set_opts2(&swr_, &enc_->ch_layout, enc_->sample_fmt, enc_->sample_rate, &dec_->ch_layout,
+                              dec_->sample_fmt, dec_->sample_rate, 0, nullptr),
+          file, "cannot set up the resampler");
+    check(swr_init(swr_), file, "cannot set up the resampler");
+    fifo_ = av_audio_fifo_alloc(enc_->sample_fmt, enc_->ch_layout.nb_channels, 4096);
+    if (!fifo_) throw std::bad_alloc();
+
+    st_ = avformat_new_stream(out, nullptr);
+    if (!st_) fail(out_path, "cannot add the audio stream");
+    check(avcodec_parameters_from_context(st_->codecpar, enc_), out_path, "cannot set audio stream parameters");
+    st_->time_base = enc_->time_base;
+    pkt_ = make_packet();
+    in_pkt_ = make_packet();
+    dec_frame_ = make_frame();
+  }
+  ~AudioTrack() {
+    av_audio_fifo_free(fifo_);
+    swr_free(&swr_);
+    avcodec_free_context(&enc_);
+    avcodec_free_context(&dec_);
+    avformat_close_input(&in_);
+  }
+
+  // Encodes and muxes sound up to `seconds` (everything when infinite).
+  void pump(double seconds) {
+    const int fs = enc_->frame_size > 0 ? enc_->frame_size : 1024;
+    while (double(sent_) / enc_->sample_rate < seconds) {
+      if (av_audio_fifo_size(fifo_) >= fs) {
+        send(fs);
+        continue;
+      }
+      if (input_done_) {
+        if (!flushed_) {
+          int n = av_audio_fifo_size(fifo_);
+          if (n > 0) send(n);
+          check(avcodec_send_frame(enc_, nullptr), out_path_, "cannot flush the AAC encoder");
+          drain();
+          flushed_ = true;
+        }
+        return;
+      }
+      decode_more();
+    }
+  }
+  double seconds() const { return double(sent_) / enc_->sample_rate; }  // after pump(inf)
+  double source_seconds() const { return double(converted_) / enc_->sample_rate; }
+
+ private:
+  void decode_more() {
+    int err = av_read_frame(in_, in_pkt_.get());
+    if (err == AVERROR_EOF) {
+      avcodec_send_packet(dec_, nullptr);
+      receive_decoded();
+      // Drain the resampler.
+      convert(nullptr, 0);
+      input_done_ = true;
+      return;
+    }
+    check(err, file_, "cannot read sound");
+    if (in_pkt_->stream_index == stream_) {
+      err = avcodec_send_packet(dec_, in_pkt_.get());
+      av_packet_unref(in_pkt_.get());
+      if (err < 0 && err != AVERROR(EAGAIN)) check(err, file_, "cannot decode sound");
+      receive_decoded();
+    } else {
+      av_packet_unref(in_pkt_.get());
+    }
+  }
+  void receive_decoded() {
+    for (;;) {
+      int err = avcodec_receive_frame(dec_, dec_frame_.get());
+      if (err == AVERROR(EAGAIN) || err == AVERROR_EOF) return;
+      check(err, file_, "cannot decode sound");
+      convert(const_cast<const uint8_t**>(dec_frame_->extended_data), dec_frame_->nb_samples);
+      av_frame_unref(dec_frame_.get());
+    }
+  }
+  void convert(const uint8_t** data, int n) {
+    int cap = swr_get_out_samples(swr_, n);
+    if (cap <= 0) return;
+    FramePtr buf = make_frame();
+    buf->format = enc_->sample_fmt;
+    buf->nb_samples = cap;
+    av_channel_layout_copy(&buf->ch_layout, &enc_->ch_layout);
+    buf->sample_rate = enc_->sample_rate;
+    check(av_frame_get_buffer(buf.get(), 0), out_path_, "out of memory for sound");
+    int got = swr_convert(swr_, buf->extended_data, cap, data, n);
+    check(got, file_, "cannot resample sound");
+    if (got > 0) {
+      if (av_audio_fifo_write(fifo_, reinterpret_cast<void**>(buf->extended_data), got) < got)
+        fail(out_path_, "out of memory for sound");
+      converted_ += got;
+    }
+  }
+  void send(int n) {
+    FramePtr f = make_frame();
+    f->format = enc_->sample_fmt;
+    f->nb_samples = n;
+    av_channel_layout_copy(&f->ch_layout, &enc_->ch_layout);
+    f->sample_rate = enc_->sample_rate;
+    check(av_frame_get_buffer(f.get(), 0), out_path_, "out of memory for sound");
+    av_audio_fifo_read(fifo_, reinterpret_cast<void**>(f->extended_data), n);
+    f->pts = sent_;
+    sent_ += n;
+    check(avcodec_send_frame(enc_, f.get()), out_path_, "cannot encode sound");
+    drain();
+  }
+  void drain() {
+    for (;;) {
+      int err = avcodec_receive_packet(enc_, pkt_.get());
+      if (err == AVERROR(EAGAIN) || err == AVERROR_EOF) return;
+      check(err, out_path_, "cannot encode sound");
+      av_packet_rescale_ts(pkt_.get(), enc_->time_base, st_->time_base);
+      pkt_->stream_index = st_->index;
+      check(av_interleaved_write_frame(out_, pkt_.get()), out_path_, "cannot write sound");
+    }
+  }
+
+  std::string file_, out_path_;
+  AVFormatContext* out_;
+  AVFormatContext* in_ = nullptr;
+  int stream_ = -1;
+  AVCodecContext* dec_ = nullptr;
+  AVCodecContext* enc_ = nullptr;
+  SwrContext* swr_ = nullptr;
+  AVAudioFifo* fifo_ = nullptr;
+  AVStream* st_ = nullptr;
+  PacketPtr pkt_, in_pkt_;
+  FramePtr dec_frame_;
+  int64_t sent_ = 0, converted_ = 0;
+  bool input_done_ = false, flushed_ = false;
+};
+
+// ---------------------------------------------------------------------------------------
+// H.264 in MP4 and FFV1 in MKV.
+
+enum class Codec { H264, Ffv1 };
+
+class AvWriter final : public VideoWriter {
+ public:
+  AvWriter(const std::string& path, cv::Size size, const VideoOptions& o, Codec codec)
+      : VideoWriter(path, size), codec_(codec), warn_(o.warn ? o.warn : default_warn) {
+    init_av();
+    take_log();
+    try {
+      open(o);
+    } catch (...) {
+      cleanup(true);
+      throw;
+    }
+  }
+  ~AvWriter() override { cleanup(!finished_); }
+
+  cv::Size coded_size() const override { return coded_; }
+
+  void write(const cv::Mat& bgr) override {
+    check_frame(bgr);
+    if (finished_) fail(path_, "write after finish");
+    check(av_frame_make_writable(frame_.get()), path_, "out of memory");
+    if (codec_ == Codec::Ffv1) {
+      for (int y = 0; y < size_.height; ++y) {
+        const uchar* s = bgr.ptr(y);
+        uint8_t* d = frame_->data[0] + size_t(y) * size_t(frame_->linesize[0]);
+        for (int x = 0; x < size_.width; ++x, s += 3, d += 4) d[0] = s[0], d[1] = s[1], d[2] = s[2], d[3] = 0;
+      }
+    } else {
+      const cv::Mat* src = &bgr;
+      if (coded_ != size_) {
+        cv::copyMakeBorder(bgr, padded_, 0, coded_.height - size_.height, 0, coded_.width - size_.width,
+                           cv::BORDER_REPLICATE);
+        src = &padded_;
+      }
+      const uint8_t* planes[1] = {src->data};
+      const int strides[1] = {int(src->step[0])};
+      sws_scale(sws_, planes, strides, 0, coded_.height, frame_->data, frame_->linesize);
+    }
+    frame_->pts = frames_;
+    check(avcodec_send_frame(enc_, frame_.get()), path_, "cannot encode frame " + std::to_string(frames_));
+    ++frames_;
+    drain();
+    if (audio_) audio_->pump(double(frames_) * rate_.den / rate_.num);
+  }
+
+  void finish() override {
+    if (finished_) return;
+    try {
+      check(avcodec_send_frame(enc_, nullptr), path_, "cannot flush the video encoder");
+      drain();
+      if (audio_) {
+        audio_->pump(INFINITY);
+        const double video = double(frames_) * rate_.den / rate_.num;
+        const double sound = audio_->seconds();
+        if (std::abs(video - sound) > double(rate_.den) / rate_.num) {
+          char buf[256];
+          std::snprintf(buf, sizeof buf, "%s: the sound track (%.3f s) and the video (%lld frames, %.3f s) differ by "
+                        "more than a frame", path_.c_str(), sound, (long long)frames_, video);
+          warn_(buf);
+        }
+      }
+      check(av_write_trailer(fmt_), path_, "cannot finish the file");
+      check(avio_closep(&fmt_->pb), path_, "cannot close the file");
+      finished_ = true;
+    } catch (...) {
+      cleanup(true);
+      throw;
+    }
+  }
+
+ private:
+  void open(const VideoOptions& o) {
+    validate_rate(path_, o.rate);
+    rate_ = av_rate(o.rate);
+    const char* muxer = codec_ == Codec::H264 ? "mp4" : "matroska";
+    check(avformat_alloc_output_context2(&fmt_, nullptr, muxer, path_.c_str()), path_, "cannot set up the muxer");
+
+    const AVCodec* enc = codec_ == Codec::H264 ? avcodec_find_encoder_by_name("libx264")
+                                                : avcodec_find_encoder(AV_CODEC_ID_FFV1);
+    if (!enc) fail(path_, codec_ == Codec::H264 ? "this libav has no libx264 encoder" : "this libav has no FFV1 encoder");
+    enc_ = avcodec_alloc_context3(enc);
+    coded_ = size_;
+    AVPixelFormat pix = AV_PIX_FMT_BGR0;
+    if (codec_ == Codec::H264) {
+      pix = AV_PIX_FMT_YUV420P;
+      coded_ = cv::Size(size_.width + (size_.width & 1), size_.height + (size_.height & 1));
+      if (o.crf < 0 || o.crf > 51) fail(path_, "crf " + std::to_string(o.crf) + " is outside 0..51");
+    }
+    enc_->width = coded_.width;
+    enc_->height = coded_.height;
+    enc_->pix_fmt = pix;
+    enc_->time_base = AVRational{rate_.den, rate_.num};
+    enc_->framerate = rate_;
+    enc_->sample_aspect_ratio = AVRational{1, 1};
+    enc_->thread_count = o.threads;
+    if (codec_ == Codec::H264) {
+      enc_->colorspace = AVCOL_SPC_SMPTE170M;
+      enc_->color_range = AVCOL_RANGE_MPEG;
+    }
+    if (fmt_->oformat->flags & AVFMT_GLOBALHEADER) enc_->flags |= AV_CODEC_FLAG_GLOBAL_HEADER;
+
+    AVDictionary* opts = nullptr;
+    if (codec_ == Codec::H264) {
+      av_dict_set(&opts, "preset", o.preset.c_str(), 0);
+      av_dict_set(&opts, "crf", std::to_string(o.crf).c_str(), 0);
+    } else {
+      av_dict_set(&opts, "level", "3", 0);
+      av_dict_set(&opts, "slicecrc", "1", 0);
+    }
+    for (const auto& [k, v] : o.codec_options) av_dict_set(&opts, k.c_str(), v.c_str(), 0);
+    int err = avcodec_open2(enc_, enc, &opts);
+    std::string unknown;
+    for (const AVDictionaryEntry* e = nullptr; (e = av_dict_get(opts, "", e, AV_DICT_IGNORE_SUFFIX));)
+      unknown += std::string(unknown.empty() ? "" : ", ") + e->key;
+    av_dict_free(&opts);
+    if (err < 0) {
+      std::string what = "cannot open the " + std::string(enc->name) + " encoder";
+      if (codec_ == Codec::H264) what += " (preset " + o.preset + ", crf " + std::to_string(o.crf) + ")";
+      check(err, path_, what);
+    }
+    if (!unknown.empty()) fail(path_, "unknown " + std::string(enc->name) + " encoder option(s): " + unknown);
+
+    vst_ = avformat_new_stream(fmt_, nullptr);
+    if (!vst_) fail(path_, "cannot add the video stream");
+    check(avcodec_parameters_from_context(vst_->codecpar, enc_), path_, "cannot set video stream parameters");
+    vst_->time_base = enc_->time_base;
+    vst_->avg_frame_rate = rate_;
+    vst_->r_frame_rate = rate_;
+
+    frame_ = make_frame();
+    frame_->format = pix;
+    frame_->width = coded_.width;
+    frame_->height = coded_.height;
+    check(av_frame_get_buffer(frame_.get(), 0), path_, "out of memory");
+    if (codec_ == Codec::H264) {
+      sws_ = sws_getContext(coded_.width, coded_.height, AV_PIX_FMT_BGR24, coded_.width, coded_.height, pix,
+                            SWS_BILINEAR | SWS_ACCURATE_RND, nullptr, nullptr, nullptr);
+      if (!sws_) fail(path_, "cannot set up the colour conversion");
+      const int* bt601 = sws_getCoefficients(SWS_CS_ITU601);
+      sws_setColorspaceDetails(sws_, bt601, 1, bt601, 0, 0, 1 << 16, 1 << 16);
+    }
+    pkt_ = make_packet();
+
+    if (!o.audio.empty()) {
+      try {
+        audio_ = std::make_unique<AudioTrack>(o.audio, path_, fmt_, o.audio_bitrate);
+      } catch (const VideoError& e) {
+        fail(path_, std::string("sound track: ") + e.what());
+      }
+    }
+
+    // Everything is checked: now create the file.
+    check(avio_open(&fmt_->pb, path_.c_str(), AVIO_FLAG_WRITE), path_, "cannot open for writing");
+    file_created_ = true;
+    check(avformat_write_header(fmt_, nullptr), path_, "cannot write the header");
+    // The muxer may change the stream time base; packets are rescaled to it.
+  }
+
+  void drain() {
+    for (;;) {
+      int err = avcodec_receive_packet(enc_, pkt_.get());
+      if (err == AVERROR(EAGAIN) || err == AVERROR_EOF) return;
+      check(err, path_, "cannot encode video");
+      av_packet_rescale_ts(pkt_.get(), enc_->time_base, vst_->time_base);
+      pkt_->stream_index = vst_->index;
+      check(av_interleaved_write_frame(fmt_, pkt_.get()), path_, "cannot write video");
+    }
+  }
+
+  void cleanup(bool remove_file) {
+    audio_.reset();
+    if (fmt_) {
+      if (fmt_->pb) avio_closep(&fmt_->pb);
+      avformat_free_context(fmt_);
+      fmt_ = nullptr;
+    }
+    avcodec_free_context(&enc_);
+    sws_freeContext(sws_);
+    sws_ = nullptr;
+    if (remove_file && file_created_) {
+      std::error_code ec;
+      std::filesystem::remove(path_, ec);
+      file_created_ = false;
+    }
+  }
+
+  Codec codec_;
+  std::function<void(const std::string&)> warn_;
+  AVRational rate_{25, 1};
+  cv::Size coded_;
+  AVFormatContext* fmt_ = nullptr;
+  AVCodecContext* enc_ = nullptr;
+  AVStream* vst_ = nullptr;
+  SwsContext* sws_ = nullptr;
+  FramePtr frame_;
+  PacketPtr pkt_;
+  cv::Mat padded_;
+  std::unique_ptr<AudioTrack> audio_;
+  bool file_created_ = false, finished_ = false;
+};
+
+// ---------------------------------------------------------------------------------------
+// PNG and EXR frame sequences through OpenImageIO.
+
+class SequenceWriter final : public VideoWriter {
+ public:
+  SequenceWriter(const std::string& path, cv::Size size, const VideoOptions& o, bool exr)
+      : VideoWriter(path, size), exr_(exr) {
+    if (!o.audio.empty()) fail(path, "a frame sequence cannot carry a sound track (use .mp4 or .mkv)");
+    validate_rate(path, o.rate);
+    if (path.find('%') != std::string::npos) {
+      pattern_ = path;
+    } else {
+      std::filesystem::path p(path);
+      pattern_ = (p.parent_path() / (p.stem().string() + "_%06d" + p.extension().string())).string();
+    }
+    // Check the pattern has exactly one integer conversion and nothing else.
+    char a[4096], b[4096];
+    if (std::snprintf(a, sizeof a, pattern_.c_str(), 0) < 0 || std::snprintf(b, sizeof b, pattern_.c_str(), 1) < 0 ||
+        std::string(a) == std::string(b) || std::count(pattern_.begin(), pattern_.end(), '%') != 1)
+      fail(path, "the frame file pattern must contain one %d (e.g. frame_%05d.png)");
+    std::filesystem::path dir = std::filesystem::path(a).parent_path();
+    if (!dir.empty() && !std::filesystem::is_directory(dir)) fail(path, "no such directory: " + dir.string());
+    if (exr_) {
+      lut_.resize(256);
+      for (int i = 0; i < 256; ++i) {
+        double c = i / 255.0;
+        lut_[i] = float(c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4));
+      }
+    }
+  }
+  ~SequenceWriter() override {
+    if (!finished_)
+      for (const auto& [tmp, final_name] : written_) {
+        std::error_code ec;
+        std::filesystem::remove(tmp, ec);
+      }
+  }
+
+  void write(const cv::Mat& bgr) override {
+    check_frame(bgr);
+    char name[4096];
+    std::snprintf(name, sizeof name, pattern_.c_str(), int(frames_));
+    const std::string final_name = name, tmp = final_name + ".part";
+    auto out = OIIO::ImageOutput::create(exr_ ? "openexr" : "png");
+    if (!out) fail(final_name, "OpenImageIO cannot write " + std::string(exr_ ? "EXR" : "PNG") + ": " + OIIO::geterror());
+    OIIO::ImageSpec spec(size_.width, size_.height, 3, exr_ ? OIIO::TypeDesc::HALF : OIIO::TypeDesc::UINT8);
+    if (exr_) spec.attribute("compression", "zip");
+    if (!out->open(tmp, spec)) fail(final_name, "cannot open for writing: " + out->geterror());
+    written_.emplace_back(tmp, final_name);
+    bool ok;
+    if (exr_) {
+      rgbf_.resize(size_t(size_.width) * size_.height * 3);
+      float* d = rgbf_.data();
+      for (int y = 0; y < size_.height; ++y) {
+        const uchar* s = bgr.ptr(y);
+        for (int x = 0; x < size_.width; ++x, s += 3, d += 3) d[0] = lut_[s[2]], d[1] = lut_[s[1]], d[2] = lut_[s[0]];
+      }
+      ok = out->write_image(OIIO::TypeDesc::FLOAT, rgbf_.data());
+    } else {
+      cv::cvtColor(bgr, rgb_, cv::COLOR_BGR2RGB);
+      ok = out->write_image(OIIO::TypeDesc::UINT8, rgb_.data, 3, rgb_.step[0]);
+    }
+    if (!ok || !out->close()) fail(final_name, "cannot write: " + out->geterror());
+    ++frames_;
+  }
+
+  void finish() override {
+    if (finished_) return;
+    for (const auto& [tmp, final_name] : written_) {
+      std::error_code ec;
+      std::filesystem::rename(tmp, final_name, ec);
+      if (ec) fail(final_name, "cannot rename from " + tmp + ": " + ec.message());
+    }
+    finished_ = true;
+  }
+
+ private:
+  bool exr_;
+  std::string pattern_;
+  std::vector<std::pair<std::string, std::string>> written_;
+  std::vector<float> lut_, rgbf_;
+  cv::Mat rgb_;
+  bool finished_ = false;
+};
+
+std::unique_ptr<VideoWriter> open_h264(const std::string& p, cv::Size s, const VideoOptions& o) {
+  return std::make_unique<AvWriter>(p, s, o, Codec::H264);
+}
+std::unique_ptr<VideoWriter> open_ffv1(const std::string& p, cv::Size s, const VideoOptions& o) {
+  return std::make_unique<AvWriter>(p, s, o, Codec::Ffv1);
+}
+std::unique_ptr<VideoWriter> open_png(const std::string& p, cv::Size s, const VideoOptions& o) {
+  return std::make_unique<SequenceWriter>(p, s, o, false);
+}
+std::unique_ptr<VideoWriter> open_exr(const std::string& p, cv::Size s, const VideoOptions& o) {
+  return std::make_unique<SequenceWriter>(p, s, o, true);
+}
+
+const VideoKind kKinds[] = {
+    {"h264", ".mp4", "H.264 (libx264) in MP4, yuv420p (odd sizes padded to even)", true, open_h264},
+    {"ffv1", ".mkv", "FFV1 in Matroska, lossless bgr0", true, open_ffv1},
+    {"png", ".png", "numbered 8-bit RGB PNG files", false, open_png},
+    {"exr", ".exr", "numbered half-float linear RGB OpenEXR files", false, open_exr},
+};
+
+}  // namespace
+
+void VideoWriter::check_frame(const cv::Mat& bgr) const {
+  if (bgr.type() != CV_8UC3)
+    throw VideoError(path_ + ": frame " + std::to_string(frames_) + " is not 8-bit BGR");
+  if (bgr.size() != size_)
+    throw VideoError(path_ + ": frame " + std::to_string(frames_) + " is " + std::to_string(bgr.cols) + "x" +
+                     std::to_string(bgr.rows) + ", the video is " + std::to_string(size_.width) + "x" +
+                     std::to_string(size_.height));
+}
+
+std::span<const VideoKind> video_kinds() { return kKinds; }
+
+const VideoKind& video_kind(const std::string& path, const std::string& name) {
+  std::string known;
+  for (const auto& k : kKinds) {
+    if (name.empty() ? lower_extension(path) == k.extension : name == k.name) return k;
+    known += std::string(known.empty() ? "" : ", ") + k.name + " (" + k.extension + ")";
+  }
+  if (name.empty())
+    throw VideoError(path + ": cannot tell the output kind from the extension; known kinds: " + known);
+  throw VideoError(path + ": unknown output kind '" + name + "'; known kinds: " + known);
+}
+
+std::unique_ptr<VideoWriter> open_video(const std::string& path, cv::Size size, const VideoOptions& options) {
+  if (size.width < 1 || size.height < 1 || size.width > 16384 || size.height > 16384)
+    throw VideoError(path + ": invalid frame size " + std::to_string(size.width) + "x" + std::to_string(size.height));
+  const VideoKind& k = video_kind(path, options.kind);
+  return k.open(path, size, options);
+}
+
+// ---------------------------------------------------------------------------------------
+// Reader
+
+struct VideoReader::Impl {
+  std::string path;
+  AVFormatContext* fmt = nullptr;
+  AVCodecContext* dec = nullptr;
+  SwsContext* sws = nullptr;
+  int stream = -1, audio_stream = -1;
+  FramePtr frame = make_frame();
+  PacketPtr pkt = make_packet();
+  bool eof_sent = false;
+
+  ~Impl() {
+    sws_freeContext(sws);
+    avcodec_free_context(&dec);
+    avformat_close_input(&fmt);
+  }
+  AVStream* st() const { return fmt->streams[stream]; }
+
+  void to_bgr(cv::Mat& bgr) {
+    const AVFrame* f = frame.get();
+    bgr.create(f->height, f->width, CV_8UC3);
+    if (f->format == AV_PIX_FMT_BGR0 || f->format == AV_PIX_FMT_BGRA) {
+      for (int y = 0; y < f->height; ++y) {
+        const uint8_t* s = f->data[0] + size_t(y) * size_t(f->linesize[0]);
+        uchar* d = bgr.ptr(y);
+        for (int x = 0; x < f->width; ++x, s += 4, d += 3) d[0] = s[0], d[1] = s[1], d[2] = s[2];
+      }
+      return;
+    }
+    sws = sws_getCachedContext(sws, f->width, f->height, AVPixelFormat(f->format), f->width, f->height,
+                               AV_PIX_FMT_BGR24, SWS_BILINEAR | SWS_ACCURATE_RND, nullptr, nullptr, nullptr);
+    if (!sws) fail(path, "cannot convert the pixel format " + std::string(av_get_pix_fmt_name(AVPixelFormat(f->format))));
+    int cs = f->colorspace == AVCOL_SPC_BT709 ? SWS_CS_ITU709 : SWS_CS_ITU601;
+    const int* coef = sws_getCoefficients(cs);
+    int full = f->color_range == AVCOL_RANGE_JPEG || f->format == AV_PIX_FMT_YUVJ420P || f->format == AV_PIX_FMT_YUVJ444P;
+    sws_setColorspaceDetails(sws, coef, full, coef, 1, 0, 1 << 16, 1 << 16);
+    uint8_t* dst[1] = {bgr.data};
+    int stride[1] = {int(bgr.step[0])};
+    sws_scale(sws, f->data, f->linesize, 0, f->height, dst, stride);
+  }
+};
+
+VideoReader::VideoReader(const std::string& path) : impl_(std::make_unique<Impl>()) {
+  init_av();
+  take_log();
+  Impl& m = *impl_;
+  m.path = path;
+  check(avformat_open_input(&m.fmt, path.c_str(), nullptr, nullptr), path, "cannot open video");
+  check(avformat_find_stream_info(m.fmt, nullptr), path, "cannot read stream information");
+  const AVCodec* codec = nullptr;
+  m.stream = av_find_best_stream(m.fmt, AVMEDIA_TYPE_VIDEO, -1, -1, &codec, 0);
+  if (m.stream < 0 || !codec) fail(path, "no video stream that libav can decode");
+  m.audio_stream = av_find_best_stream(m.fmt, AVMEDIA_TYPE_AUDIO, -1, m.stream, nullptr, 0);
+  m.dec = avcodec_alloc_context3(codec);
+  check(avcodec_parameters_to_context(m.dec, m.st()->codecpar), path, "bad video parameters");
+  m.dec->pkt_timebase = m.st()->time_base;
+  m.dec->thread_count = 0;
+  check(avcodec_open2(m.dec, codec, nullptr), path, "cannot open the video decoder");
+  for (unsigned i = 0; i < m.fmt->nb_streams; ++i)
+    if (int(i) != m.stream && int(i) != m.audio_stream) m.fmt->streams[i]->discard = AVDISCARD_ALL;
+}
+
+VideoReader::~VideoReader() = default;
+
+bool VideoReader::read(cv::Mat& bgr) {
+  Impl& m = *impl_;
+  for (;;) {
+    int err = avcodec_receive_frame(m.dec, m.frame.get());
+    if (err == 0) {
+      m.to_bgr(bgr);
+      av_frame_unref(m.frame.get());
+      return true;
+    }
+    if (err == AVERROR_EOF) return false;
+    if (err != AVERROR(EAGAIN)) check(err, m.path, "cannot decode video");
+    if (m.eof_sent) return false;
+    err = av_read_frame(m.fmt, m.pkt.get());
+    if (err == AVERROR_EOF) {
+      avcodec_send_packet(m.dec, nullptr);
+      m.eof_sent = true;
+      continue;
+    }
+    check(err, m.path, "cannot read video");
+    if (m.pkt->stream_index == m.stream) {
+      err = avcodec_send_packet(m.dec, m.pkt.get());
+      av_packet_unref(m.pkt.get());
+      if (err < 0 && err != AVERROR(EAGAIN)) check(err, m.path, "cannot decode video");
+    } else {
+      av_packet_unref(m.pkt.get());
+    }
+  }
+}
+
+cv::Size VideoReader::size() const { return {impl_->dec->width, impl_->dec->height}; }
+fap::Rational VideoReader::rate() const {
+  AVRational r = impl_->st()->avg_frame_rate;
+  if (r.num <= 0 || r.den <= 0) r = av_guess_frame_rate(impl_->fmt, impl_->st(), nullptr);
+  return {r.num, r.den};
+}
+int64_t VideoReader::frame_count() const {
+  int64_t n = impl_->st()->nb_frames;
+  return n > 0 ? n : -1;
+}
+double VideoReader::duration() const {
+  const AVStream* s = impl_->st();
+  if (s->duration == AV_NOPTS_VALUE) return impl_->fmt->duration > 0 ? double(impl_->fmt->duration) / AV_TIME_BASE : -1;
+  return double(s->duration) * av_q2d(s->time_base);
+}
+std::string VideoReader::codec() const { return avcodec_get_name(impl_->st()->codecpar->codec_id); }
+std::string VideoReader::pixel_format() const {
+  const char* n = av_get_pix_fmt_name(impl_->dec->pix_fmt);
+  return n ? n : "unknown";
+}
+VideoReader::Audio VideoReader::audio() const {
+  Audio a;
+  if (impl_->audio_stream < 0) return a;
+  const AVStream* s = impl_->fmt->streams[impl_->audio_stream];
+  a.present = true;
+  a.codec = avcodec_get_name(s->codecpar->codec_id);
+  a.sample_rate = s->codecpar->sample_rate;
+  a.channels = s->codecpar->ch_layout.nb_channels;
+  if (s->duration != AV_NOPTS_VALUE) a.duration = double(s->duration) * av_q2d(s->time_base);
+  return a;
+}
+
+}  // namespace feri::render
