@@ -11,6 +11,11 @@
 #include <string>
 #include <thread>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#define FERI_WARP_SSE2 1
+#endif
+
 namespace feri::render {
 namespace {
 
@@ -31,6 +36,15 @@ struct Setup {
   double m[6];           // destination -> source affine map
   bool clamp;            // the source triangle reaches the image border: clamp taps
 };
+
+// Round to nearest, ties to even (the current rounding mode), as OpenCV's cvRound.
+inline int round_int(double v) {
+#if FERI_WARP_SSE2
+  return _mm_cvtsd_si32(_mm_set_sd(v));
+#else
+  return int(std::lrint(v));
+#endif
+}
 
 inline int64_t floor_div(int64_t a, int64_t b) {  // b > 0
   int64_t q = a / b;
@@ -93,7 +107,8 @@ bool make_setup(const cv::Point2f s[3], const cv::Point2f d[3], int w, int h, Se
   float sxmin = std::min({s[0].x, s[1].x, s[2].x}), sxmax = std::max({s[0].x, s[1].x, s[2].x});
   float symin = std::min({s[0].y, s[1].y, s[2].y}), symax = std::max({s[0].y, s[1].y, s[2].y});
   const float margin = 0.25f;
-  out.clamp = !(sxmin >= margin && symin >= margin && sxmax <= w - 2 - margin && symax <= h - 2 - margin);
+  // (The vector path loads 8 bytes from each tap pair: keep one more column of margin.)
+  out.clamp = !(sxmin >= margin && symin >= margin && sxmax <= w - 3 - margin && symax <= h - 2 - margin);
   return true;
 }
 
@@ -120,6 +135,47 @@ inline void row_span(const Setup& t, int y, int w, int& x0, int& x1) {
   x1 = int(hi);
 }
 
+#if FERI_WARP_SSE2
+// Bilinear weights per 1/32 position, laid out for the two madd steps below:
+// lo = [w00 w10 w00 w10 w00 w10 w01 w11], hi = [w01 w11 w01 w11 0 0 0 0].
+struct WeightTable {
+  alignas(16) int16_t v[kInterSize * kInterSize][2][8];
+  WeightTable() {
+    for (int fy = 0; fy < kInterSize; ++fy)
+      for (int fx = 0; fx < kInterSize; ++fx) {
+        const int16_t w00 = int16_t((kInterSize - fx) * (kInterSize - fy)), w01 = int16_t(fx * (kInterSize - fy));
+        const int16_t w10 = int16_t((kInterSize - fx) * fy), w11 = int16_t(fx * fy);
+        int16_t* lo = v[fy * kInterSize + fx][0];
+        int16_t* hi = v[fy * kInterSize + fx][1];
+        const int16_t l[8] = {w00, w10, w00, w10, w00, w10, w01, w11}, h[8] = {w01, w11, w01, w11, 0, 0, 0, 0};
+        std::memcpy(lo, l, sizeof l);
+        std::memcpy(hi, h, sizeof h);
+      }
+  }
+};
+const WeightTable kWeights;
+
+// One pixel from its top-left tap pointers; returns b | g << 8 | r << 16 in the low bytes.
+inline uint32_t sample_sse2(const uchar* p0, const uchar* p1, int widx) {
+  const __m128i zero = _mm_setzero_si128();
+  __m128i a, b;
+  {
+    uint64_t r0, r1;
+    std::memcpy(&r0, p0, 8);
+    std::memcpy(&r1, p1, 8);
+    a = _mm_unpacklo_epi8(_mm_cvtsi64_si128(int64_t(r0)), zero);  // b0 g0 r0 b1 g1 r1 . .
+    b = _mm_unpacklo_epi8(_mm_cvtsi64_si128(int64_t(r1)), zero);  // row below
+  }
+  const __m128i* w = reinterpret_cast<const __m128i*>(kWeights.v[widx]);
+  __m128i lo = _mm_madd_epi16(_mm_unpacklo_epi16(a, b), _mm_load_si128(w));      // b0, g0, r0, b1 (partial)
+  __m128i hi = _mm_madd_epi16(_mm_unpackhi_epi16(a, b), _mm_load_si128(w + 1));  // g1, r1, 0, 0
+  __m128i sum = _mm_add_epi32(_mm_add_epi32(lo, _mm_srli_si128(lo, 12)), _mm_slli_si128(hi, 4));
+  sum = _mm_srai_epi32(_mm_add_epi32(sum, _mm_set1_epi32(1 << (2 * kInterBits - 1))), 2 * kInterBits);
+  sum = _mm_packs_epi32(sum, sum);
+  return uint32_t(_mm_cvtsi128_si32(_mm_packus_epi16(sum, sum)));
+}
+#endif
+
 template <bool Clamp>
 void warp_span(const Setup& t, const cv::Mat& src, uchar* drow, int y, int x0, int x1) {
   const int w = src.cols, h = src.rows;
@@ -127,13 +183,43 @@ void warp_span(const Setup& t, const cv::Mat& src, uchar* drow, int y, int x0, i
   const uchar* base = src.data;
   // As OpenCV's warpAffine: row offset rounded to 1/1024, column term rounded per pixel,
   // then rounded to 1/32.
-  const int X0 = int(std::lrint((t.m[1] * y + t.m[2]) * kAbScale)) + kRoundDelta;
-  const int Y0 = int(std::lrint((t.m[4] * y + t.m[5]) * kAbScale)) + kRoundDelta;
+  const int X0 = round_int((t.m[1] * y + t.m[2]) * kAbScale) + kRoundDelta;
+  const int Y0 = round_int((t.m[4] * y + t.m[5]) * kAbScale) + kRoundDelta;
   const double ax = t.m[0] * kAbScale, ay = t.m[3] * kAbScale;
   uchar* d = drow + 3 * x0;
-  for (int x = x0; x <= x1; ++x, d += 3) {
-    const int X = (X0 + int(std::lrint(ax * x))) >> (kAbBits - kInterBits);
-    const int Y = (Y0 + int(std::lrint(ay * x))) >> (kAbBits - kInterBits);
+  int x = x0;
+#if FERI_WARP_SSE2
+  if constexpr (!Clamp) {
+    // Two pixels at a time: both coordinates of both pixels rounded in one instruction
+    // each (_mm_cvtpd_epi32 rounds like cvRound).
+    const __m128d vax = _mm_set1_pd(ax), vay = _mm_set1_pd(ay), two = _mm_set1_pd(2.0);
+    const __m128i vX0 = _mm_set1_epi32(X0), vY0 = _mm_set1_epi32(Y0);
+    __m128d vx = _mm_set_pd(double(x + 1), double(x));
+    auto put = [&](int X, int Y, bool last) {
+      const uchar* p0 = base + size_t(Y >> kInterBits) * step + 3 * (X >> kInterBits);
+      const uint32_t v = sample_sse2(p0, p0 + step, (Y & (kInterSize - 1)) * kInterSize + (X & (kInterSize - 1)));
+      if (!last) {
+        std::memcpy(d, &v, 4);  // the fourth byte is overwritten by the next pixel
+      } else {
+        d[0] = uchar(v), d[1] = uchar(v >> 8), d[2] = uchar(v >> 16);
+      }
+      d += 3;
+    };
+    for (; x + 1 <= x1; x += 2) {
+      __m128i X = _mm_srai_epi32(_mm_add_epi32(_mm_cvtpd_epi32(_mm_mul_pd(vax, vx)), vX0), kAbBits - kInterBits);
+      __m128i Y = _mm_srai_epi32(_mm_add_epi32(_mm_cvtpd_epi32(_mm_mul_pd(vay, vx)), vY0), kAbBits - kInterBits);
+      vx = _mm_add_pd(vx, two);
+      put(_mm_cvtsi128_si32(X), _mm_cvtsi128_si32(Y), false);
+      put(_mm_cvtsi128_si32(_mm_srli_si128(X, 4)), _mm_cvtsi128_si32(_mm_srli_si128(Y, 4)), x + 1 == x1);
+    }
+    if (x == x1)
+      put((X0 + round_int(ax * x)) >> (kAbBits - kInterBits), (Y0 + round_int(ay * x)) >> (kAbBits - kInterBits), true);
+    return;
+  }
+#endif
+  for (; x <= x1; ++x, d += 3) {
+    const int X = (X0 + round_int(ax * x)) >> (kAbBits - kInterBits);
+    const int Y = (Y0 + round_int(ay * x)) >> (kAbBits - kInterBits);
     const int ix = X >> kInterBits, iy = Y >> kInterBits;
     const int fx = X & (kInterSize - 1), fy = Y & (kInterSize - 1);
     const int w00 = (kInterSize - fx) * (kInterSize - fy), w01 = fx * (kInterSize - fy);

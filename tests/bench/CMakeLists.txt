@@ -8,3 +8,4 @@ function(feri_bench name)
 endfunction()
 
 feri_bench(bench_fap SOURCES bench_fap.cpp LIBS fap)
+feri_bench(bench_warp SOURCES bench_warp.cpp LIBS feri_render)

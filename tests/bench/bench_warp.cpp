@@ -1,0 +1,211 @@
+// Warping and video encoding at 512x600 (the default face), in one run:
+//  - the usual per-triangle approach (learnopencv FaceMorph / face_morpher: warpAffine of each
+//    triangle's bounding box, then a polygon mask): the baseline to beat, over all triangles
+//    and, for reference, over the moving triangles only;
+//  - feri's warper on a face-like animation (vertices in the face ellipse move) and on a
+//    full-frame deformation (every interior vertex moves);
+//  - x264 encoding pre-rendered frames alone vs warp + encode, at the same preset.
+// The mesh is a Delaunay stand-in (tests/render/test_mesh.h) until the face template lands.
+// A summary with frames/s and ratios is printed at the end.
+#include "render/data.h"
+#include "render/video.h"
+#include "render/warp.h"
+#include "tests/render/test_mesh.h"
+
+#include <benchmark/benchmark.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <unistd.h>
+
+namespace {
+
+using feri::render::Tri;
+
+constexpr int kFrames = 64;  // distinct deformation frames, cycled
+const char* kPreset = "veryfast";
+
+struct Scene {
+  cv::Mat photo;
+  feri::test::Mesh mesh;
+  std::vector<std::vector<cv::Point2f>> face, full;  // per frame destination vertices
+  Scene() {
+    photo = cv::imread(feri::data::require(feri::data::Item::DefaultFace).string(), cv::IMREAD_COLOR);
+    mesh = feri::test::delaunay_mesh(photo.size());
+    for (int i = 0; i < kFrames; ++i) {
+      face.push_back(feri::test::face_motion(mesh, photo.size(), 6.0f, 0.2f * float(i)));
+      full.push_back(feri::test::jitter(mesh, photo.size(), 6.0f, unsigned(i + 1)));
+    }
+  }
+};
+const Scene& scene() {
+  static Scene s;
+  return s;
+}
+
+// The per-triangle baseline: bounding-box warpAffine + mask, as in learnopencv's FaceMorph
+// (in 8 bit with an 8-bit mask and copyTo, which is faster than its float blending).
+void baseline_warp(const cv::Mat& src, const std::vector<cv::Point2f>& sp, const std::vector<cv::Point2f>& dp,
+                   const std::vector<Tri>& tris, bool moving_only, cv::Mat& out) {
+  src.copyTo(out);
+  cv::Mat warped, mask;
+  for (const Tri& t : tris) {
+    cv::Point2f s[3] = {sp[t[0]], sp[t[1]], sp[t[2]]}, d[3] = {dp[t[0]], dp[t[1]], dp[t[2]]};
+    if (moving_only && s[0] == d[0] && s[1] == d[1] && s[2] == d[2]) continue;
+    cv::Rect r1 = cv::boundingRect(std::vector<cv::Point2f>(s, s + 3));
+    cv::Rect r2 = cv::boundingRect(std::vector<cv::Point2f>(d, d + 3));
+    r1 &= cv::Rect(0, 0, src.cols, src.rows);
+    r2 &= cv::Rect(0, 0, src.cols, src.rows);
+    if (r1.empty() || r2.empty()) continue;
+    cv::Point2f s1[3], d1[3];
+    cv::Point di[3];
+    for (int k = 0; k < 3; ++k) {
+      s1[k] = s[k] - cv::Point2f(float(r1.x), float(r1.y));
+      d1[k] = d[k] - cv::Point2f(float(r2.x), float(r2.y));
+      di[k] = cv::Point(int(std::lround(d1[k].x)), int(std::lround(d1[k].y)));
+    }
+    cv::Mat M = cv::getAffineTransform(s1, d1);
+    cv::warpAffine(src(r1), warped, M, r2.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT_101);
+    mask.create(r2.size(), CV_8U);
+    mask.setTo(0);
+    cv::fillConvexPoly(mask, di, 3, cv::Scalar(255), cv::LINE_8);
+    warped.copyTo(out(r2), mask);
+  }
+}
+
+void set_fps(benchmark::State& state, int64_t frames) {
+  state.counters["fps"] = benchmark::Counter(double(frames), benchmark::Counter::kIsRate);
+}
+
+void BM_BaselinePerTriangle(benchmark::State& state) {
+  const Scene& s = scene();
+  cv::Mat out;
+  int64_t i = 0;
+  for (auto _ : state) {
+    baseline_warp(s.photo, s.mesh.pts, s.face[i % kFrames], s.mesh.tris, state.range(0) != 0, out);
+    benchmark::DoNotOptimize(out.data);
+    ++i;
+  }
+  set_fps(state, i);
+  state.counters["triangles"] = double(s.mesh.tris.size());
+}
+BENCHMARK(BM_BaselinePerTriangle)->ArgName("moving_only")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_Warper(benchmark::State& state) {
+  const Scene& s = scene();
+  const auto& frames = state.range(0) ? s.full : s.face;
+  feri::render::Warper w(int(state.range(1)));
+  cv::Mat out;
+  int64_t i = 0, pixels = 0;
+  for (auto _ : state) {
+    w.warp(s.photo, s.mesh.pts, frames[i % kFrames], s.mesh.tris, out);
+    benchmark::DoNotOptimize(out.data);
+    pixels += w.last_stats().pixels_warped;
+    ++i;
+  }
+  set_fps(state, i);
+  state.counters["moved_px_share"] = double(pixels) / double(i) / double(s.photo.total());
+}
+BENCHMARK(BM_Warper)
+    ->ArgNames({"full_frame", "threads"})
+    ->Args({0, 1})->Args({0, 2})->Args({1, 1})->Args({1, 2})
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
+
+std::string temp_mp4() {
+  return (std::filesystem::temp_directory_path() / ("feri-bench-" + std::to_string(getpid()) + ".mp4")).string();
+}
+
+constexpr int kEncodeFrames = 150;
+
+// x264 alone on frames rendered beforehand.
+void BM_EncodeOnly(benchmark::State& state) {
+  const Scene& s = scene();
+  feri::render::Warper w;
+  std::vector<cv::Mat> rendered(kFrames);
+  for (int i = 0; i < kFrames; ++i) w.warp(s.photo, s.mesh.pts, s.face[i], s.mesh.tris, rendered[i]);
+  const std::string path = temp_mp4();
+  int64_t n = 0;
+  for (auto _ : state) {
+    feri::render::VideoOptions o;
+    o.preset = kPreset;
+    o.rate = {25, 1};
+    auto v = feri::render::open_video(path, s.photo.size(), o);
+    for (int i = 0; i < kEncodeFrames; ++i) v->write(rendered[i % kFrames]);
+    v->finish();
+    n += kEncodeFrames;
+  }
+  std::filesystem::remove(path);
+  set_fps(state, n);
+}
+BENCHMARK(BM_EncodeOnly)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
+
+// Warp each frame, then encode it: the render loop of `feri render`.
+void BM_WarpAndEncode(benchmark::State& state) {
+  const Scene& s = scene();
+  feri::render::Warper w;
+  cv::Mat frame;
+  const std::string path = temp_mp4();
+  int64_t n = 0;
+  for (auto _ : state) {
+    feri::render::VideoOptions o;
+    o.preset = kPreset;
+    o.rate = {25, 1};
+    auto v = feri::render::open_video(path, s.photo.size(), o);
+    for (int i = 0; i < kEncodeFrames; ++i) {
+      w.warp(s.photo, s.mesh.pts, s.face[i % kFrames], s.mesh.tris, frame);
+      v->write(frame);
+    }
+    v->finish();
+    n += kEncodeFrames;
+  }
+  std::filesystem::remove(path);
+  set_fps(state, n);
+}
+BENCHMARK(BM_WarpAndEncode)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
+
+// Console output as usual, plus the fps of every run kept for the summary.
+class Reporter : public benchmark::ConsoleReporter {
+ public:
+  std::map<std::string, double> fps;
+  void ReportRuns(const std::vector<Run>& runs) override {
+    ConsoleReporter::ReportRuns(runs);
+    for (const auto& r : runs) {
+      auto it = r.counters.find("fps");
+      if (it != r.counters.end() && r.run_type == Run::RT_Iteration) fps[r.benchmark_name()] = it->second.value;
+    }
+  }
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  Reporter rep;
+  benchmark::RunSpecifiedBenchmarks(&rep);
+  auto get = [&](const std::string& prefix) {
+    for (const auto& [name, v] : rep.fps)
+      if (name.rfind(prefix, 0) == 0) return v;
+    return 0.0;
+  };
+  const double base = get("BM_BaselinePerTriangle/moving_only:0"), base_moving = get("BM_BaselinePerTriangle/moving_only:1");
+  const double face = get("BM_Warper/full_frame:0/threads:2"), face1 = get("BM_Warper/full_frame:0/threads:1");
+  const double full = get("BM_Warper/full_frame:1/threads:2");
+  const double enc = get("BM_EncodeOnly"), e2e = get("BM_WarpAndEncode");
+  std::printf("\nsummary (512x600, %zu triangles, frames/s):\n", scene().mesh.tris.size());
+  if (base > 0) {
+    std::printf("  baseline per-triangle warpAffine+mask: %8.0f (moving triangles only: %.0f)\n", base, base_moving);
+    std::printf("  feri warper, face motion, 2 threads:   %8.0f  = %.1fx baseline (%.1fx the moving-only baseline)\n",
+                face, face / base, base_moving > 0 ? face / base_moving : 0.0);
+    std::printf("  feri warper, face motion, 1 thread:    %8.0f  = %.1fx baseline\n", face1, face1 / base);
+    std::printf("  feri warper, full-frame, 2 threads:    %8.0f  = %.1fx baseline\n", full, full / base);
+  }
+  if (enc > 0)
+    std::printf("  x264 (%s) encode only: %.0f, warp + encode: %.0f = %.0f%% of encode only\n", kPreset, enc, e2e,
+                100 * e2e / enc);
+  benchmark::Shutdown();
+  return 0;
+}
