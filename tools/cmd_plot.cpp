@@ -26,7 +26,7 @@ std::vector<int> parse_list(const std::string& s) {
   std::string item;
   while (std::getline(ss, item, ',')) {
     int n = fap::find_fap(item);
-    if (n < 3) throw Failure("--faps: '" + item + "' is not a low-level FAP number (3..68) or name", 2);
+    if (n < 1) throw Failure("--faps: '" + item + "' is not a FAP number (1..68) or name", 2);
     out.push_back(n);
   }
   return out;
@@ -45,7 +45,7 @@ Action setup_plot(CLI::App& app) {
   auto o = std::make_shared<Opts>();
   app.add_option("file", o->in, "FAP file ('-' reads standard input)")->required();
   app.add_option("-o,--output", o->out, "PNG picture to write")->required();
-  app.add_option("--faps", o->faps, "FAPs to draw, by number or name (3,4,open_jaw); default: those that move, up to 16");
+  app.add_option("--faps", o->faps, "FAPs to draw, by number or name (3,4,open_jaw; 1 and 2 draw the viseme blend and expression intensity); default: those that move, up to 16");
   app.add_option("--policy", o->policy, "How frames that do not transmit a FAP are drawn: hold, zero, interpolate")
       ->check(CLI::IsMember({"hold", "zero", "interpolate"}));
   return [o] {
@@ -58,12 +58,15 @@ Action setup_plot(CLI::App& app) {
       fap::Frame g = resolver.resolve(f);
       std::array<float, fap::kNumFaps> v;
       for (int i = 0; i < fap::kNumFaps; ++i) v[size_t(i)] = float(g.v[size_t(i)]);
+      // FAP 1 and 2 are drawn by their weights: the viseme blend and the first intensity.
+      v[0] = float(g.viseme.blend);
+      v[1] = float(g.expression.intensity1);
       values.push_back(v);
       masks.push_back(f.mask);
     }
     std::vector<int> faps = o->faps.empty() ? std::vector<int>{} : parse_list(o->faps);
     if (faps.empty()) {
-      for (int n = 3; n <= fap::kNumFaps && int(faps.size()) < kMaxPanels; ++n)
+      for (int n = 1; n <= fap::kNumFaps && int(faps.size()) < kMaxPanels; ++n)
         if (std::any_of(values.begin(), values.end(), [&](auto& v) { return v[size_t(n - 1)] != 0; })) faps.push_back(n);
       if (faps.empty()) std::fprintf(stderr, "feri: warning: %s: no FAP moves; the plot is empty\n", r.file().c_str());
     }
@@ -105,7 +108,7 @@ Action setup_plot(CLI::App& app) {
       }
       const fap::FapInfo& fi = fap::fap_info(fapn);
       text(img, std::to_string(fapn) + " " + fi.name, {10, top + 18}, 0.45, c);
-      text(img, std::string("unit ") + fap::unit_name(fi.unit), {10, top + 36}, 0.4);
+      text(img, fapn == fap::kViseme ? "viseme_blend" : fapn == fap::kExpression ? "expression_intensity1" : std::string("unit ") + fap::unit_name(fi.unit), {10, top + 36}, 0.4);
       auto right_aligned = [&](const std::string& s, int y) {
         int base = 0;
         int w = cv::getTextSize(s, cv::FONT_HERSHEY_SIMPLEX, 0.4, 1, &base).width;
