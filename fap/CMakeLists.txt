@@ -12,8 +12,12 @@ add_custom_command(OUTPUT ${gen}/visemes_expressions.inc
   COMMAND ${CMAKE_COMMAND} -DIN=${spec}/visemes-expressions.tsv -DOUT=${gen}/visemes_expressions.inc -DFIELDS=4 -P ${PROJECT_SOURCE_DIR}/cmake/gen_string_table.cmake
   DEPENDS ${spec}/visemes-expressions.tsv ${PROJECT_SOURCE_DIR}/cmake/gen_string_table.cmake)
 
+add_custom_command(OUTPUT ${gen}/recipes.inc
+  COMMAND ${CMAKE_COMMAND} -DIN=${spec}/recipes.tsv -DOUT=${gen}/recipes.inc -DFIELDS=5 -P ${PROJECT_SOURCE_DIR}/cmake/gen_string_table.cmake
+  DEPENDS ${spec}/recipes.tsv ${PROJECT_SOURCE_DIR}/cmake/gen_string_table.cmake)
+
 add_library(fap STATIC
-  table.cpp fapu.cpp rate.cpp format.cpp reader.cpp writer.cpp resolver.cpp encoder.cpp
-  ${gen}/fap_table.inc ${gen}/feature_points.inc ${gen}/visemes_expressions.inc)
+  table.cpp fapu.cpp rate.cpp format.cpp reader.cpp writer.cpp resolver.cpp encoder.cpp recipes.cpp
+  ${gen}/fap_table.inc ${gen}/recipes.inc ${gen}/feature_points.inc ${gen}/visemes_expressions.inc)
 target_include_directories(fap PUBLIC ${PROJECT_SOURCE_DIR} PRIVATE ${gen})
 target_link_libraries(fap PRIVATE feri_warnings)

@@ -212,6 +212,21 @@ class Resolver {
 };
 
 // ---------------------------------------------------------------------------------------
+// FAP 1 and FAP 2 through low-level recipes (spec/recipes.tsv, our own numbers)
+
+using LowLevel = std::array<double, kNumFaps>;  // [n-1] is FAP n; [0], [1] unused
+// The low-level FAP values of a viseme (0..14) or an expression (0..6) at full weight;
+// all zero for an index out of range.
+const LowLevel& viseme_recipe(int viseme);
+const LowLevel& expression_recipe(int expression);
+// The frame's viseme and expression as low-level values: viseme_select1 weighted by
+// blend/63 and viseme_select2 by 1 - blend/63; each expression by its intensity/63.
+LowLevel high_level_contribution(const Frame& f);
+// A resolved frame with FAP 1/2 expanded: their contribution added to the low-level values
+// (and the recipe FAPs marked transmitted). FAP 1/2 themselves are left as they are.
+Frame expand_high_level(const Frame& resolved);
+
+// ---------------------------------------------------------------------------------------
 // The writer
 
 enum class Dialect {
