@@ -30,5 +30,6 @@ Action setup_dump(CLI::App&);
 Action setup_check(CLI::App&);
 Action setup_convert(CLI::App&);
 Action setup_plot(CLI::App&);
+Action setup_track(CLI::App&);
 
 }  // namespace feri::tools

@@ -16,6 +16,7 @@ const Command kCommands[] = {
     {"check", "Validate a FAP file (exit 0 clean, 3 warnings, 1 refused, 2 cannot read)", setup_check},
     {"convert", "Rewrite a FAP file in another dialect, policy or frame rate", setup_convert},
     {"plot", "Draw FAP curves over time into a PNG picture", setup_plot},
+    {"track", "Track a video of a real face and write its FAPs (.fap), edge curves and an overlay", setup_track},
 };
 
 }  // namespace

@@ -1,0 +1,746 @@
+#include "feri/track.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <deque>
+#include <exception>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <numbers>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+#include <thread>
+
+#include "render/face_model.h"
+#include "render/video.h"
+
+namespace feri {
+namespace {
+
+// ---------------------------------------------------------------------------------------
+// The landmark map, generated from spec/landmark-feature-points.tsv.
+
+struct Row {
+  const char* id;
+  const char* landmarks;
+  const char* description;
+};
+const Row kRows[] = {
+#include "landmark_feature_points.inc"
+};
+
+std::vector<LandmarkFeaturePoint> parse_map() {
+  std::vector<LandmarkFeaturePoint> out;
+  for (const Row& r : kRows) {
+    LandmarkFeaturePoint p{r.id, {}, r.description};
+    std::string s = r.landmarks;
+    size_t start = 0;
+    while (start <= s.size()) {
+      size_t end = s.find(',', start);
+      if (end == std::string::npos) end = s.size();
+      int v = std::stoi(s.substr(start, end - start));
+      if (v < 0 || v >= render::kNumLandmarks) throw std::logic_error("landmark-feature-points.tsv: bad index " + s);
+      p.landmarks.push_back(v);
+      start = end + 1;
+    }
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
+cv::Point2f mean_of(std::span<const cv::Point2f> lm, int first, int last) {
+  cv::Point2f s(0, 0);
+  for (int i = first; i <= last; ++i) s += lm[i];
+  return s * (1.0f / float(last - first + 1));
+}
+
+cv::Point2f eye_right(std::span<const cv::Point2f> lm) { return mean_of(lm, 36, 41); }  // image left
+cv::Point2f eye_left(std::span<const cv::Point2f> lm) { return mean_of(lm, 42, 47); }   // image right
+
+double norm(cv::Point2f p) { return std::hypot(double(p.x), double(p.y)); }
+
+// ---------------------------------------------------------------------------------------
+// Curves
+
+constexpr const char* kNames[kNumCurves] = {"outline", "brow_left", "brow_right", "eye_left", "eye_right", "nose", "mouth"};
+constexpr int kSamples[kNumCurves] = {64, 20, 20, 24, 24, 28, 40};
+
+// Closed uniform Catmull-Rom spline through `ctrl`, resampled to n points evenly spaced by
+// arc length, the first at ctrl[0].
+std::vector<cv::Point2f> resample_closed(const std::vector<cv::Point2f>& ctrl, int n) {
+  const int m = int(ctrl.size());
+  constexpr int kSub = 8;
+  std::vector<cv::Point2f> poly;
+  poly.reserve(size_t(m * kSub + 1));
+  for (int i = 0; i < m; ++i) {
+    const cv::Point2f p0 = ctrl[(i + m - 1) % m], p1 = ctrl[i], p2 = ctrl[(i + 1) % m], p3 = ctrl[(i + 2) % m];
+    for (int k = 0; k < kSub; ++k) {
+      const float t = float(k) / kSub, t2 = t * t, t3 = t2 * t;
+      poly.push_back(0.5f * ((2 * p1) + (p2 - p0) * t + (2 * p0 - 5 * p1 + 4 * p2 - p3) * t2 + (3 * p1 - p0 - 3 * p2 + p3) * t3));
+    }
+  }
+  poly.push_back(ctrl[0]);
+  std::vector<double> cum(poly.size(), 0.0);
+  for (size_t i = 1; i < poly.size(); ++i) cum[i] = cum[i - 1] + norm(poly[i] - poly[i - 1]);
+  const double total = cum.back();
+  std::vector<cv::Point2f> out;
+  out.reserve(size_t(n));
+  size_t j = 0;
+  for (int k = 0; k < n; ++k) {
+    const double s = total * k / n;
+    while (j + 2 < poly.size() && cum[j + 1] < s) ++j;
+    const double seg = cum[j + 1] - cum[j];
+    const float t = seg > 0 ? float((s - cum[j]) / seg) : 0.f;
+    out.push_back(poly[j] + (poly[j + 1] - poly[j]) * t);
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------
+// Head pose: a generic 3D face of our own numbers (millimetres; x to the image's right,
+// y down, z away from the camera), for the rigid landmarks only.
+
+struct ModelPoint {
+  int landmark;
+  float x, y, z;
+};
+constexpr ModelPoint kFace3d[] = {
+    {36, -44, 0, 12}, {39, -15, 1, 4},  {42, 15, 1, 4},   {45, 44, 0, 12},  {27, 0, -3, -2},
+    {28, 0, 10, -9},  {29, 0, 22, -16}, {30, 0, 34, -24}, {31, -13, 42, -6}, {32, -7, 44, -11},
+    {33, 0, 45, -14}, {34, 7, 44, -11}, {35, 13, 42, -6},
+};
+constexpr int kRigid[] = {36, 39, 42, 45, 27, 28, 29, 30, 31, 32, 33, 34, 35};
+
+HeadPose pose_from(std::span<const cv::Point2f> lm, cv::Size image, cv::Mat* rvec, cv::Mat* tvec, bool guess) {
+  HeadPose p;
+  const cv::Point2f d = eye_left(lm) - eye_right(lm);
+  p.roll = -std::atan2(double(d.y), double(d.x));
+  std::vector<cv::Point3f> obj;
+  std::vector<cv::Point2f> img;
+  for (const ModelPoint& m : kFace3d) {
+    obj.emplace_back(m.x, m.y, m.z);
+    img.push_back(lm[m.landmark]);
+  }
+  const double f = image.width;
+  const cv::Matx33d K(f, 0, image.width / 2.0, 0, f, image.height / 2.0, 0, 0, 1);
+  cv::Mat r, t;
+  if (guess && rvec && !rvec->empty()) r = rvec->clone(), t = tvec->clone();
+  if (!cv::solvePnP(obj, img, K, cv::noArray(), r, t, guess && !r.empty(), cv::SOLVEPNP_ITERATIVE)) return p;
+  cv::Matx33d R;
+  cv::Rodrigues(r, R);
+  // The face's forward direction (towards the camera: -z in the model) in camera coordinates.
+  const cv::Vec3d fwd(-R(0, 2), -R(1, 2), -R(2, 2));
+  p.yaw = std::atan2(fwd[0], -fwd[2]);                    // nose towards the image's right = face's left
+  p.pitch = std::asin(std::clamp(fwd[1], -1.0, 1.0));     // nose down
+  if (rvec) *rvec = r, *tvec = t;
+  return p;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------
+
+const std::vector<LandmarkFeaturePoint>& landmark_feature_points() {
+  static const std::vector<LandmarkFeaturePoint> m = parse_map();
+  return m;
+}
+
+fap::FeaturePoints feature_points_from_landmarks(std::span<const cv::Point2f> lm) {
+  if (lm.size() != size_t(render::kNumLandmarks)) throw std::invalid_argument("expected 68 landmarks");
+  fap::FeaturePoints fp;
+  for (const LandmarkFeaturePoint& p : landmark_feature_points()) {
+    cv::Point2f s(0, 0);
+    for (int i : p.landmarks) s += lm[i];
+    s *= 1.0f / float(p.landmarks.size());
+    fp[p.id] = render::image_to_face(s);
+  }
+  return fp;
+}
+
+const char* curve_name(int c) { return kNames[c]; }
+int curve_samples(int c) { return kSamples[c]; }
+
+EdgeCurves edge_curves(std::span<const cv::Point2f> lm) {
+  const cv::Point2f er = eye_right(lm), el = eye_left(lm);
+  const float iod = float(std::max(1e-3, norm(el - er)));
+  const cv::Point2f e = (el - er) * (1.0f / iod);  // along the eye line, towards the image's right
+  const cv::Point2f u(e.y, -e.x);                  // up the face (image y decreases)
+  EdgeCurves out;
+  std::vector<cv::Point2f> c;
+
+  // outline: jaw 0..16, then an elliptic arc over the forehead back to 0.
+  for (int i = 0; i <= 16; ++i) c.push_back(lm[i]);
+  {
+    const cv::Point2f centre = (lm[0] + lm[16]) * 0.5f;
+    const float a = float(norm(lm[16] - lm[0])) * 0.5f;
+    float brow = 0;
+    for (int i = 17; i <= 26; ++i) brow = std::max(brow, (lm[i] - centre).dot(u));
+    const float h = brow + 0.7f * iod;
+    const cv::Point2f ax = (lm[16] - lm[0]) * (0.5f / std::max(a, 1e-3f));
+    for (int k = 1; k <= 7; ++k) {
+      const float th = float(std::numbers::pi) * float(k) / 8.f;
+      c.push_back(centre + ax * (a * std::cos(th)) + u * (h * std::sin(th)));
+    }
+  }
+  out[0] = resample_closed(c, kSamples[0]);
+
+  // brows: the landmark line offset up, then back offset down (a closed band).
+  const float t = 0.06f * iod;
+  auto brow = [&](int first) {
+    std::vector<cv::Point2f> b;
+    for (int i = first; i < first + 5; ++i) b.push_back(lm[i] + u * t);
+    for (int i = first + 4; i >= first; --i) b.push_back(lm[i] - u * t);
+    return b;
+  };
+  out[1] = resample_closed(brow(22), kSamples[1]);  // face's left brow: landmarks 22..26
+  out[2] = resample_closed(brow(17), kSamples[2]);
+
+  auto range = [&](int first, int last) {
+    std::vector<cv::Point2f> r;
+    for (int i = first; i <= last; ++i) r.push_back(lm[i]);
+    return r;
+  };
+  out[3] = resample_closed(range(42, 47), kSamples[3]);
+  out[4] = resample_closed(range(36, 41), kSamples[4]);
+
+  // nose: bridge top, down the image-right side round the nostrils, up the other side.
+  {
+    const cv::Point2f sl = lm[35] - lm[33], sr = lm[31] - lm[33];
+    std::vector<cv::Point2f> n = {lm[27], lm[29] + sl * 0.6f, lm[35] + sl * 0.3f, lm[35], lm[34],
+                                  lm[33], lm[32],              lm[31], lm[31] + sr * 0.3f, lm[29] + sr * 0.6f};
+    out[5] = resample_closed(n, kSamples[5]);
+  }
+  out[6] = resample_closed(range(48, 59), kSamples[6]);
+  return out;
+}
+
+double Similarity::scale() const { return std::hypot(a, b); }
+double Similarity::angle() const { return std::atan2(b, a); }
+
+Similarity fit_similarity(std::span<const cv::Point2f> src, std::span<const cv::Point2f> dst, std::span<const int> idx) {
+  const size_t n = idx.empty() ? src.size() : idx.size();
+  auto at = [&](std::span<const cv::Point2f> v, size_t k) { return v[idx.empty() ? k : size_t(idx[k])]; };
+  double sx = 0, sy = 0, dx = 0, dy = 0;
+  for (size_t k = 0; k < n; ++k) {
+    sx += at(src, k).x, sy += at(src, k).y, dx += at(dst, k).x, dy += at(dst, k).y;
+  }
+  sx /= double(n), sy /= double(n), dx /= double(n), dy /= double(n);
+  double num_a = 0, num_b = 0, den = 0;
+  for (size_t k = 0; k < n; ++k) {
+    const double px = at(src, k).x - sx, py = at(src, k).y - sy;
+    const double qx = at(dst, k).x - dx, qy = at(dst, k).y - dy;
+    num_a += px * qx + py * qy;
+    num_b += px * qy - py * qx;
+    den += px * px + py * py;
+  }
+  Similarity s;
+  if (den > 0) s.a = num_a / den, s.b = num_b / den;
+  s.tx = dx - (s.a * sx - s.b * sy);
+  s.ty = dy - (s.b * sx + s.a * sy);
+  return s;
+}
+
+std::span<const int> rigid_landmarks() { return kRigid; }
+
+double inter_ocular(std::span<const cv::Point2f> lm) { return norm(eye_left(lm) - eye_right(lm)); }
+
+HeadPose estimate_pose(std::span<const cv::Point2f> lm, cv::Size image) {
+  return pose_from(lm, image, nullptr, nullptr, false);
+}
+
+std::vector<cv::Point2f> stabilise(std::span<const cv::Point2f> frame, std::span<const cv::Point2f> neutral) {
+  const Similarity s = fit_similarity(frame, neutral, kRigid);
+  std::vector<cv::Point2f> out;
+  out.reserve(frame.size());
+  for (cv::Point2f p : frame) out.push_back(s(p));
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------
+// The tracker
+
+namespace {
+const cv::Size kWin(15, 15);
+constexpr int kLevels = 3;
+}  // namespace
+
+struct Tracker::Impl {
+  const render::LandmarkDetector& det;
+  TrackOptions opt;
+  double dt;
+  int verify_frames;
+
+  bool tracking = false;
+  std::vector<cv::Mat> prev_pyr;
+  std::vector<cv::Point2f> lm;     // fused landmarks (unsmoothed): the flow's starting points
+  std::vector<cv::Point2f> dense;  // curve points, all curves concatenated
+  cv::Point2f box_off;             // detector box centre relative to the eyes, eye frame, IOD units
+  float box_size = 0;              // box side in IODs
+  double iod_ref = 1;              // filter units
+  std::vector<OneEuroFilter> filters;
+  int64_t frame = 0, since_verify = 0, since_predict = 0;
+  int64_t detections = 0, predictions = 0;
+  cv::Mat rvec, tvec;
+
+  Impl(const render::LandmarkDetector& d, fap::Rational rate, TrackOptions o) : det(d), opt(std::move(o)) {
+    dt = rate.num > 0 && rate.den > 0 ? double(rate.den) / double(rate.num) : 1.0 / 25;
+    verify_frames = opt.verify_seconds > 0 ? std::max(1, int(std::lround(opt.verify_seconds / dt))) : 0;
+    filters.assign(2 * render::kNumLandmarks, OneEuroFilter(opt.smoothing));
+  }
+
+  cv::Rect box_from(std::span<const cv::Point2f> l) const {
+    const cv::Point2f er = eye_right(l), el = eye_left(l);
+    const float iod = float(norm(el - er));
+    const cv::Point2f e = (el - er) * (1.0f / iod), u(e.y, -e.x);
+    const cv::Point2f c = (er + el) * 0.5f + (e * box_off.x + u * box_off.y) * iod;
+    const float s = box_size * iod;
+    return {int(std::lround(c.x - s / 2)), int(std::lround(c.y - s / 2)), int(std::lround(s)), int(std::lround(s))};
+  }
+
+  void init(const cv::Rect& box, const std::vector<cv::Point2f>& l) {
+    const cv::Point2f er = eye_right(l), el = eye_left(l);
+    const float iod = float(std::max(1e-3, norm(el - er)));
+    const cv::Point2f e = (el - er) * (1.0f / iod), u(e.y, -e.x);
+    const cv::Point2f d = (cv::Point2f(float(box.x + box.width / 2.0), float(box.y + box.height / 2.0)) - (er + el) * 0.5f) *
+                          (1.0f / iod);
+    box_off = {d.dot(e), d.dot(u)};
+    box_size = float(std::sqrt(double(box.area()))) / iod;
+    iod_ref = iod;
+    lm = l;
+    const EdgeCurves c = edge_curves(l);
+    dense.clear();
+    for (const auto& v : c) dense.insert(dense.end(), v.begin(), v.end());
+    for (auto& f : filters) f.reset();
+    rvec.release(), tvec.release();
+    tracking = true;
+    since_verify = since_predict = 0;
+  }
+
+  bool detect_and_init(const cv::Mat& bgr) {
+    ++detections;
+    std::vector<render::DetectedFace> faces = det.detect(bgr);
+    if (faces.empty()) {
+      tracking = false;
+      return false;
+    }
+    ++predictions;
+    init(faces[0].box, det.landmarks(bgr, faces[0].box));
+    return true;
+  }
+
+  // A detection in a window around the tracked face: is the face still there?
+  bool verify(const cv::Mat& bgr, const cv::Rect& box) {
+    const int grow = box.width * 2 / 5;
+    cv::Rect roi(box.x - grow, box.y - grow, box.width + 2 * grow, box.height + 2 * grow);
+    roi &= cv::Rect(0, 0, bgr.cols, bgr.rows);
+    if (roi.width < 40 || roi.height < 40) return false;
+    for (const render::DetectedFace& f : det.detect(bgr(roi))) {
+      const cv::Rect b(f.box.x + roi.x, f.box.y + roi.y, f.box.width, f.box.height);
+      const double inter = (b & box).area();
+      if (inter > 0.3 * std::min(b.area(), box.area())) return true;
+    }
+    return false;
+  }
+
+  TrackedFrame step(const cv::Mat& bgr) {
+    TrackedFrame out;
+    cv::Mat grey;
+    cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+    std::vector<cv::Mat> pyr;
+    cv::buildOpticalFlowPyramid(grey, pyr, kWin, kLevels);
+    const cv::Rect image(0, 0, bgr.cols, bgr.rows);
+    const size_t nl = lm.size();
+
+    if (tracking) {
+      std::vector<cv::Point2f> pts = lm, next;
+      pts.insert(pts.end(), dense.begin(), dense.end());
+      std::vector<uchar> status;
+      std::vector<float> err;
+      cv::calcOpticalFlowPyrLK(prev_pyr, pyr, pts, next, status, err, kWin, kLevels,
+                               cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03));
+      std::vector<int> good;
+      int good_lm = 0;
+      for (size_t i = 0; i < nl; ++i) {
+        const bool ok = status[i] && image.contains(cv::Point(next[i]));
+        status[i] = ok;
+        good_lm += ok;
+        if (ok && std::find(std::begin(kRigid), std::end(kRigid), int(i)) != std::end(kRigid)) good.push_back(int(i));
+      }
+      bool lost = good_lm < int(nl) / 2 || good.size() < 4;
+      std::vector<cv::Point2f> flow(next.begin(), next.begin() + long(nl));
+      if (!lost) {
+        const Similarity s = fit_similarity(lm, flow, good);
+        for (size_t i = 0; i < nl; ++i)
+          if (!status[i]) flow[i] = s(lm[i]);
+        const double ratio = inter_ocular(flow) / std::max(1e-6, inter_ocular(lm));
+        lost = ratio < 0.7 || ratio > 1.4;
+      }
+      std::vector<cv::Point2f> fused = flow;
+      cv::Rect box;
+      if (!lost) {
+        box = box_from(flow);
+        if ((box & image).area() < box.area() / 2) lost = true;
+      }
+      if (!lost && ++since_predict >= opt.landmark_interval) {
+        since_predict = 0;
+        ++predictions;
+        const std::vector<cv::Point2f> d = det.landmarks(bgr, box);
+        const double iod = std::max(1e-3, inter_ocular(d));
+        for (size_t i = 0; i < nl; ++i) {
+          const double e = norm(flow[i] - d[i]) / iod;
+          const float w = float(opt.flow_weight * std::max(0.0, 1.0 - e / 0.1));
+          fused[i] = flow[i] * w + d[i] * (1 - w);
+        }
+      }
+      if (!lost && verify_frames > 0 && ++since_verify >= verify_frames) {
+        since_verify = 0;
+        if (!verify(bgr, box)) lost = true;
+      }
+      if (lost) {
+        out.detected = true;
+        if (!detect_and_init(bgr)) {
+          prev_pyr = std::move(pyr);
+          ++frame;
+          return out;
+        }
+      } else {
+        // Drift correction: flow points pulled towards the curves of the fused landmarks.
+        const EdgeCurves c = edge_curves(fused);
+        const float a = float(opt.curve_correction);
+        size_t k = nl;
+        for (const auto& v : c)
+          for (cv::Point2f q : v) {
+            const bool ok = status[k] && image.contains(cv::Point(next[k]));
+            dense[k - nl] = ok ? next[k] * (1 - a) + q * a : q;
+            ++k;
+          }
+        lm = std::move(fused);
+      }
+    } else {
+      out.detected = true;
+      if (!detect_and_init(bgr)) {
+        prev_pyr = std::move(pyr);
+        ++frame;
+        return out;
+      }
+    }
+
+    out.found = true;
+    out.landmarks.resize(lm.size());
+    for (size_t i = 0; i < lm.size(); ++i) {
+      if (opt.smooth) {
+        out.landmarks[i].x = float(filters[2 * i](lm[i].x / iod_ref, dt) * iod_ref);
+        out.landmarks[i].y = float(filters[2 * i + 1](lm[i].y / iod_ref, dt) * iod_ref);
+      } else {
+        out.landmarks[i] = lm[i];
+      }
+    }
+    size_t k = 0;
+    for (int c = 0; c < kNumCurves; ++c) {
+      out.curves[c].assign(dense.begin() + long(k), dense.begin() + long(k + size_t(kSamples[c])));
+      k += size_t(kSamples[c]);
+    }
+    out.pose = pose_from(out.landmarks, bgr.size(), &rvec, &tvec, true);
+    prev_pyr = std::move(pyr);
+    ++frame;
+    return out;
+  }
+};
+
+Tracker::Tracker(const render::LandmarkDetector& detector, fap::Rational rate, TrackOptions options)
+    : impl_(std::make_unique<Impl>(detector, rate, std::move(options))) {}
+Tracker::~Tracker() = default;
+Tracker::Tracker(Tracker&&) noexcept = default;
+TrackedFrame Tracker::step(const cv::Mat& bgr) { return impl_->step(bgr); }
+int64_t Tracker::detections() const { return impl_->detections; }
+int64_t Tracker::predictions() const { return impl_->predictions; }
+
+// ---------------------------------------------------------------------------------------
+// Whole videos: decoding on a second thread, tracking on this one.
+
+namespace {
+
+class FrameQueue {
+ public:
+  explicit FrameQueue(size_t cap) : cap_(cap) {}
+  bool push(cv::Mat m) {
+    std::unique_lock lk(mu_);
+    cv_.wait(lk, [&] { return q_.size() < cap_ || stop_; });
+    if (stop_) return false;
+    q_.push_back(std::move(m));
+    cv_.notify_all();
+    return true;
+  }
+  // False at the end; rethrows the producer's exception.
+  bool pop(cv::Mat& m) {
+    std::unique_lock lk(mu_);
+    cv_.wait(lk, [&] { return !q_.empty() || done_; });
+    if (!q_.empty()) {
+      m = std::move(q_.front());
+      q_.pop_front();
+      cv_.notify_all();
+      return true;
+    }
+    if (err_) std::rethrow_exception(err_);
+    return false;
+  }
+  void finish(std::exception_ptr e = nullptr) {
+    std::lock_guard lk(mu_);
+    done_ = true;
+    err_ = e;
+    cv_.notify_all();
+  }
+  void stop() {
+    std::lock_guard lk(mu_);
+    stop_ = true;
+    cv_.notify_all();
+  }
+
+ private:
+  size_t cap_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<cv::Mat> q_;
+  bool done_ = false, stop_ = false;
+  std::exception_ptr err_;
+};
+
+}  // namespace
+
+Track track_video(const std::string& path, const render::LandmarkDetector& detector, const TrackOptions& options) {
+  const auto t0 = std::chrono::steady_clock::now();
+  std::unique_ptr<render::VideoReader> reader;
+  try {
+    reader = std::make_unique<render::VideoReader>(path);
+  } catch (const render::VideoError& e) {
+    throw TrackError(e.what());
+  }
+  Track track;
+  track.source = path;
+  track.rate = reader->rate();
+  track.size = reader->size();
+  if (track.rate.num <= 0 || track.rate.den <= 0) throw TrackError(path + ": the video has no frame rate");
+  int64_t total = reader->frame_count();
+  if (options.max_frames >= 0 && (total < 0 || total > options.max_frames)) total = options.max_frames;
+  if (total > 0) track.frames.reserve(size_t(total));
+
+  Tracker tracker(detector, track.rate, options);
+  const int64_t limit = options.max_frames;
+  auto run = [&](auto&& next_frame) {
+    cv::Mat bgr;
+    while ((limit < 0 || int64_t(track.frames.size()) < limit) && next_frame(bgr)) {
+      TrackedFrame f = tracker.step(bgr);
+      track.lost += !f.found;
+      if (options.on_frame) options.on_frame(int64_t(track.frames.size()), bgr, f);
+      track.frames.push_back(std::move(f));
+      if (options.progress) options.progress(int64_t(track.frames.size()), total);
+    }
+  };
+  try {
+    if (options.threaded_decode) {
+      FrameQueue q(8);
+      std::thread producer([&] {
+        try {
+          int64_t n = 0;
+          cv::Mat m;
+          while (limit < 0 || n < limit) {
+            if (!reader->read(m)) break;
+            ++n;
+            if (!q.push(m.clone())) break;
+          }
+          q.finish();
+        } catch (...) {
+          q.finish(std::current_exception());
+        }
+      });
+      try {
+        run([&](cv::Mat& m) { return q.pop(m); });
+      } catch (...) {
+        q.stop();
+        producer.join();
+        throw;
+      }
+      q.stop();
+      producer.join();
+    } else {
+      run([&](cv::Mat& m) { return reader->read(m); });
+    }
+  } catch (const render::VideoError& e) {
+    throw TrackError(e.what());
+  }
+  if (track.frames.empty()) throw TrackError(path + ": the video has no frames");
+  if (track.lost == int64_t(track.frames.size()))
+    throw TrackError(path + ": no face found in any of the " + std::to_string(track.frames.size()) + " frames");
+  track.detections = tracker.detections();
+  track.predictions = tracker.predictions();
+  track.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return track;
+}
+
+// ---------------------------------------------------------------------------------------
+// Encoding
+
+namespace {
+
+struct Shape {
+  double mouth_open, mouth_width, brow, eye_open;
+};
+Shape shape_of(std::span<const cv::Point2f> lm) {
+  const cv::Point2f er = eye_right(lm), el = eye_left(lm);
+  const double iod = std::max(1e-6, norm(el - er));
+  const cv::Point2f e = (el - er) * float(1 / iod), u(e.y, -e.x), mid = (er + el) * 0.5f;
+  Shape s;
+  s.mouth_open = norm(lm[66] - lm[62]) / iod;
+  s.mouth_width = norm(lm[54] - lm[48]) / iod;
+  double b = 0;
+  for (int i = 17; i <= 26; ++i) b += (lm[i] - mid).dot(u);
+  s.brow = b / 10 / iod;
+  s.eye_open = (norm(lm[37] - lm[41]) + norm(lm[38] - lm[40]) + norm(lm[43] - lm[47]) + norm(lm[44] - lm[46])) / 4 / iod;
+  return s;
+}
+
+double median(std::vector<double> v) {
+  std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+}  // namespace
+
+int64_t choose_neutral_frame(const Track& track, double window_seconds) {
+  const int64_t window = std::max<int64_t>(1, int64_t(std::llround(window_seconds * track.rate.value())));
+  std::vector<int64_t> cand;
+  for (int64_t i = 0; i < int64_t(track.frames.size()) && i < window; ++i)
+    if (track.frames[size_t(i)].found) cand.push_back(i);
+  if (cand.empty())
+    for (int64_t i = 0; i < int64_t(track.frames.size()); ++i)
+      if (track.frames[size_t(i)].found) cand.push_back(i);
+  if (cand.empty()) throw TrackError(track.source + ": no frame has a face to serve as the neutral frame");
+  std::vector<Shape> shapes;
+  std::vector<double> mw, br, eo, yaw, pitch, roll;
+  for (int64_t i : cand) {
+    const TrackedFrame& f = track.frames[size_t(i)];
+    shapes.push_back(shape_of(f.landmarks));
+    mw.push_back(shapes.back().mouth_width), br.push_back(shapes.back().brow), eo.push_back(shapes.back().eye_open);
+    yaw.push_back(f.pose.yaw), pitch.push_back(f.pose.pitch), roll.push_back(f.pose.roll);
+  }
+  const double m_mw = median(mw), m_br = median(br), m_eo = median(eo);
+  const double m_yaw = median(yaw), m_pitch = median(pitch), m_roll = median(roll);
+  int64_t best = cand[0];
+  double best_score = 1e300;
+  for (size_t k = 0; k < cand.size(); ++k) {
+    const Shape& s = shapes[k];
+    const HeadPose& p = track.frames[size_t(cand[k])].pose;
+    const double score = s.mouth_open + std::abs(s.mouth_width - m_mw) + std::abs(s.brow - m_br) +
+                         std::abs(s.eye_open - m_eo) + std::abs(p.yaw - m_yaw) + std::abs(p.pitch - m_pitch) +
+                         std::abs(p.roll - m_roll);
+    if (score < best_score) best_score = score, best = cand[k];
+  }
+  return best;
+}
+
+std::bitset<fap::kNumFaps> observable_faps() {
+  std::bitset<fap::kNumFaps> m;
+  for (const fap::FapInfo& f : fap::fap_table()) {
+    if (f.axis != fap::Axis::X && f.axis != fap::Axis::Y) continue;
+    for (const LandmarkFeaturePoint& p : landmark_feature_points())
+      if (p.id == f.feature_point) m.set(size_t(f.number - 1));
+  }
+  for (int n : {48, 49, 50}) m.set(size_t(n - 1));
+  return m;
+}
+
+Encoded encode_track(const Track& track, int64_t neutral, bool round) {
+  Encoded out;
+  if (neutral < 0) neutral = choose_neutral_frame(track);
+  if (neutral >= int64_t(track.frames.size()))
+    throw TrackError(track.source + ": neutral frame " + std::to_string(neutral) + " is out of range (the video has " +
+                     std::to_string(track.frames.size()) + " frames)");
+  const TrackedFrame& n = track.frames[size_t(neutral)];
+  if (!n.found) throw TrackError(track.source + ": neutral frame " + std::to_string(neutral) + " has no face");
+  out.neutral = neutral;
+  const fap::FeaturePoints nfp = feature_points_from_landmarks(n.landmarks);
+  try {
+    out.fapu = fap::compute_fapu(nfp);
+  } catch (const std::invalid_argument& e) {
+    throw TrackError(track.source + ": neutral frame " + std::to_string(neutral) + ": " + e.what());
+  }
+  const std::bitset<fap::kNumFaps> obs = observable_faps();
+  const fap::EncodeOptions eo{round};
+  out.frames.reserve(track.frames.size());
+  for (size_t i = 0; i < track.frames.size(); ++i) {
+    const TrackedFrame& f = track.frames[i];
+    fap::Frame fr;
+    if (f.found) {
+      fr = fap::encode_displacements(nfp, feature_points_from_landmarks(stabilise(f.landmarks, n.landmarks)), out.fapu, eo);
+      fr.mask &= obs;
+      fr.set(48, fap::encode_rotation(48, f.pose.pitch - n.pose.pitch, eo));
+      fr.set(49, fap::encode_rotation(49, f.pose.yaw - n.pose.yaw, eo));
+      fr.set(50, fap::encode_rotation(50, f.pose.roll - n.pose.roll, eo));
+    }
+    fr.number = int64_t(i);
+    out.frames.push_back(fr);
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------
+// Output helpers
+
+std::string curves_json(const Track& track) {
+  using nlohmann::json;
+  auto r2 = [](float v) { return std::round(double(v) * 100) / 100; };
+  json j;
+  j["format"] = "feri-curves";
+  j["version"] = 1;
+  j["source"] = track.source;
+  j["rate"] = {{"num", track.rate.num}, {"den", track.rate.den}};
+  j["width"] = track.size.width;
+  j["height"] = track.size.height;
+  j["coordinates"] = "image pixels, x right, y down, pixel centres at integers";
+  json names = json::array();
+  for (int c = 0; c < kNumCurves; ++c) names.push_back({{"name", kNames[c]}, {"samples", kSamples[c]}});
+  j["curves"] = names;
+  json frames = json::array();
+  for (size_t i = 0; i < track.frames.size(); ++i) {
+    const TrackedFrame& f = track.frames[i];
+    json fr = {{"frame", i}, {"found", f.found}};
+    if (f.found) {
+      json cs = json::object();
+      for (int c = 0; c < kNumCurves; ++c) {
+        json pts = json::array();
+        for (cv::Point2f p : f.curves[size_t(c)]) pts.push_back({r2(p.x), r2(p.y)});
+        cs[kNames[c]] = std::move(pts);
+      }
+      fr["curves"] = std::move(cs);
+      json lm = json::array();
+      for (cv::Point2f p : f.landmarks) lm.push_back({r2(p.x), r2(p.y)});
+      fr["landmarks"] = std::move(lm);
+      fr["pose"] = {{"pitch", f.pose.pitch}, {"yaw", f.pose.yaw}, {"roll", f.pose.roll}};
+    }
+    frames.push_back(std::move(fr));
+  }
+  j["frames"] = std::move(frames);
+  return j.dump();
+}
+
+void draw_overlay(cv::Mat& bgr, const TrackedFrame& f) {
+  if (!f.found) {
+    cv::putText(bgr, "no face", {8, 24}, cv::FONT_HERSHEY_SIMPLEX, 0.7, {0, 0, 255}, 2, cv::LINE_AA);
+    return;
+  }
+  const cv::Scalar colours[kNumCurves] = {{255, 255, 0}, {0, 200, 255}, {0, 200, 255}, {255, 0, 255},
+                                          {255, 0, 255}, {0, 255, 255}, {0, 128, 255}};
+  for (int c = 0; c < kNumCurves; ++c) {
+    std::vector<cv::Point> poly;
+    for (cv::Point2f p : f.curves[size_t(c)]) poly.emplace_back(int(std::lround(p.x)), int(std::lround(p.y)));
+    cv::polylines(bgr, poly, true, colours[c], 1, cv::LINE_AA);
+  }
+  for (cv::Point2f p : f.landmarks) cv::circle(bgr, cv::Point(int(std::lround(p.x)), int(std::lround(p.y))), 1, {0, 255, 0}, -1);
+  if (f.detected) cv::putText(bgr, "detect", {8, 24}, cv::FONT_HERSHEY_SIMPLEX, 0.6, {0, 255, 0}, 1, cv::LINE_AA);
+}
+
+}  // namespace feri

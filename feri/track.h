@@ -1,0 +1,188 @@
+// Tracking a video of a real face and encoding it as FAPs (issue 5).
+//
+// Per frame: dlib's 68 landmarks (render::LandmarkDetector) fused with pyramidal
+// Lucas-Kanade flow of the landmarks and of dense points along the seven edge curves of the
+// FERI method; drift correction pulls the flow points back to the curves derived from the
+// landmarks; a one-euro filter smooths the landmarks without lagging on fast motion. The
+// face is detected (dlib HOG) on the first frame and again whenever tracking is lost; once
+// a second a detection on a window around the tracked face verifies it.
+//
+// Encoding: each frame is stabilised to the neutral frame's pose (a similarity transform
+// fitted on the rigid landmarks: eye corners and nose), its landmarks become MPEG-4 feature
+// points (spec/landmark-feature-points.tsv) and fap::encode_displacements turns them into
+// FAPs; head pose (roll from the eye line, yaw and pitch from cv::solvePnP on a generic 3D
+// face) relative to the neutral frame gives FAPs 48-50. FAPs the landmarks cannot observe
+// are masked out; frames where the face was lost are masked out entirely.
+#pragma once
+
+#include <array>
+#include <bitset>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "fap/fap.h"
+#include "feri/one_euro.h"
+#include "render/landmarks.h"
+
+namespace feri {
+
+// ---------------------------------------------------------------------------------------
+// The landmark to feature point map (spec/landmark-feature-points.tsv, compiled in)
+
+struct LandmarkFeaturePoint {
+  std::string id;              // "2.1"
+  std::vector<int> landmarks;  // iBUG indices; the point is their mean
+  std::string description;
+};
+const std::vector<LandmarkFeaturePoint>& landmark_feature_points();
+
+// The feature points of 68 landmarks (image pixels) in the MPEG-4 face frame.
+fap::FeaturePoints feature_points_from_landmarks(std::span<const cv::Point2f> landmarks);
+
+// ---------------------------------------------------------------------------------------
+// Edge curves: the seven closed curves of the FERI method, densely and evenly sampled.
+
+constexpr int kNumCurves = 7;
+// Same names and order as render::kCurveNames: outline (jaw closed over the forehead),
+// brow_left, brow_right, eye_left, eye_right, nose, mouth (left/right: the face's own).
+const char* curve_name(int c);
+int curve_samples(int c);  // points per curve (the first point is not repeated at the end)
+using EdgeCurves = std::array<std::vector<cv::Point2f>, kNumCurves>;
+// Closed Catmull-Rom splines through control points derived from the landmarks, resampled
+// by arc length, starting at a fixed landmark so that sample i corresponds frame to frame.
+EdgeCurves edge_curves(std::span<const cv::Point2f> landmarks);
+
+// ---------------------------------------------------------------------------------------
+// Geometry
+
+// x' = a x - b y + tx, y' = b x + a y + ty (rotation, uniform scale, translation).
+struct Similarity {
+  double a = 1, b = 0, tx = 0, ty = 0;
+  cv::Point2f operator()(cv::Point2f p) const {
+    return {float(a * p.x - b * p.y + tx), float(b * p.x + a * p.y + ty)};
+  }
+  double scale() const;
+  double angle() const;  // radians, image orientation
+};
+// Least-squares similarity taking src[i] to dst[i] for i in `indices` (all when empty).
+Similarity fit_similarity(std::span<const cv::Point2f> src, std::span<const cv::Point2f> dst,
+                          std::span<const int> indices = {});
+// The rigid landmarks the stabilisation uses: eye corners and the nose.
+std::span<const int> rigid_landmarks();
+
+double inter_ocular(std::span<const cv::Point2f> landmarks);  // distance between the eye centres
+
+// Head pose in radians, each positive in its FAP's direction: pitch down (48), yaw to the
+// face's left (49), roll to the face's right (50). Absolute (camera frame); FAPs use the
+// difference to the neutral frame.
+struct HeadPose {
+  double pitch = 0, yaw = 0, roll = 0;
+};
+// Roll from the eye line; yaw and pitch from cv::solvePnP of the rigid landmarks against a
+// generic 3D face (a pinhole camera with focal length = the image width).
+HeadPose estimate_pose(std::span<const cv::Point2f> landmarks, cv::Size image);
+
+// ---------------------------------------------------------------------------------------
+// Tracking
+
+struct TrackOptions {
+  int landmark_interval = 1;  // run the shape predictor every N frames, Lucas-Kanade in between
+  double verify_seconds = 1;  // verify the tracked face with a local detection this often (0: never)
+  bool smooth = true;         // one-euro filter on the landmarks
+  // In inter-ocular distances per second (the landmarks are filtered in IOD units).
+  OneEuroParams smoothing{2.0, 1.5, 1.0};
+  double curve_correction = 0.5;  // drift correction: weight of the landmark curve over the flow point
+  double flow_weight = 0.5;       // weight of the flow landmark over dlib's when they agree
+  int64_t max_frames = -1;        // stop after this many frames (-1: all)
+  bool threaded_decode = true;    // decode on a second thread
+  // Called after every frame with the decoded image and its result (debug overlays).
+  std::function<void(int64_t index, const cv::Mat& bgr, const struct TrackedFrame&)> on_frame;
+  // Called after every frame: frames done, frames expected (-1 if unknown).
+  std::function<void(int64_t done, int64_t total)> progress;
+};
+
+struct TrackedFrame {
+  bool found = false;     // a face was tracked in this frame
+  bool detected = false;  // the full-frame detector ran on this frame
+  std::vector<cv::Point2f> landmarks;  // 68, image pixels, smoothed
+  EdgeCurves curves;                   // dense edge curves, image pixels
+  HeadPose pose;
+};
+
+// A video that cannot be tracked: no frames, no face, unreadable. The message names the file.
+struct TrackError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// Frame-by-frame tracker (the state between frames). The detector must outlive it.
+class Tracker {
+ public:
+  Tracker(const render::LandmarkDetector& detector, fap::Rational rate, TrackOptions options = {});
+  ~Tracker();
+  Tracker(Tracker&&) noexcept;
+  TrackedFrame step(const cv::Mat& bgr);
+  int64_t detections() const;  // full-frame detector runs
+  int64_t predictions() const; // shape predictor runs
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+struct Track {
+  std::string source;
+  fap::Rational rate{25, 1};
+  cv::Size size;
+  std::vector<TrackedFrame> frames;
+  int64_t lost = 0;         // frames without a face
+  int64_t detections = 0;   // full-frame detector runs
+  int64_t predictions = 0;  // shape predictor runs
+  double seconds = 0;       // wall time of decoding and tracking
+};
+
+// Decodes and tracks a whole video. Throws TrackError for an unreadable file, a file without
+// a video stream (audio only), zero frames, or no face in any frame.
+Track track_video(const std::string& path, const render::LandmarkDetector& detector, const TrackOptions& options = {});
+
+// ---------------------------------------------------------------------------------------
+// Encoding
+
+// The rule for --neutral-frame auto: among the frames of the first `window_seconds` with a
+// face (all frames if the video is shorter), the one minimising
+//   mouth opening + |mouth width - median| + |brow height - median| + |eye opening - median|
+//   + |yaw - median| + |pitch - median| + |roll - median|
+// with lengths in inter-ocular distances of the frame itself (stabilised, so scale-free) and
+// angles in radians. Throws TrackError when no frame has a face.
+int64_t choose_neutral_frame(const Track& track, double window_seconds = 5);
+
+// The FAPs the tracker observes: every displacement FAP whose feature point is in the
+// landmark map and moves in the image plane (x or y), and FAPs 48-50.
+std::bitset<fap::kNumFaps> observable_faps();
+
+struct Encoded {
+  int64_t neutral = 0;
+  fap::Fapu fapu;
+  std::vector<fap::Frame> frames;  // one per tracked frame; lost frames have an empty mask
+};
+// neutral < 0: choose_neutral_frame. Throws TrackError when the neutral frame has no face
+// or is out of range.
+Encoded encode_track(const Track& track, int64_t neutral = -1, bool round = true);
+
+// The stabilised landmarks of frame f: its landmarks mapped into the neutral frame's pose.
+std::vector<cv::Point2f> stabilise(std::span<const cv::Point2f> frame, std::span<const cv::Point2f> neutral);
+
+// ---------------------------------------------------------------------------------------
+// Output helpers
+
+// The --curves JSON document (spec: feri-curves, described in feri/track.cpp's writer).
+std::string curves_json(const Track& track);
+// Draws landmarks (dots) and curves (polylines) onto a frame.
+void draw_overlay(cv::Mat& bgr, const TrackedFrame& f);
+
+}  // namespace feri

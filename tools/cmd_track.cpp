@@ -1,0 +1,190 @@
+// feri track: a video of a real face to a FAP file (and, optionally, its dense edge curves
+// as JSON and a debug overlay video). The tracking and encoding live in feri/track.h.
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <opencv2/imgproc.hpp>
+#include <string>
+
+#include "feri/track.h"
+#include "render/video.h"
+#include "tools/atomic_output.h"
+#include "tools/commands.h"
+
+namespace feri::tools {
+namespace {
+
+struct TrackArgs {
+  std::string video, output, neutral = "auto", curves, debug, name;
+  int64_t max_frames = -1;
+  int landmark_interval = 1;
+  bool no_smooth = false, quiet = false, progress = false;
+};
+
+// "[#####.....]  1234/4800 frames  210 fps  0:17 left" on standard error, redrawn in place.
+class ProgressBar {
+ public:
+  explicit ProgressBar(bool on) : on_(on), t0_(std::chrono::steady_clock::now()) {}
+  void update(int64_t done, int64_t total) {
+    if (!on_) return;
+    const auto now = std::chrono::steady_clock::now();
+    if (done != total && now - last_ < std::chrono::milliseconds(100)) return;
+    last_ = now;
+    const double s = std::chrono::duration<double>(now - t0_).count();
+    const double fps = s > 0 ? double(done) / s : 0;
+    char line[160];
+    if (total > 0) {
+      constexpr int kWidth = 30;
+      const int fill = int(std::min<int64_t>(kWidth, done * kWidth / total));
+      std::string bar(size_t(fill), '#');
+      bar.append(size_t(kWidth - fill), '.');
+      const double left = fps > 0 ? double(total - done) / fps : 0;
+      std::snprintf(line, sizeof line, "\r[%s] %lld/%lld frames  %.0f fps  %d:%02d left ", bar.c_str(),
+                    static_cast<long long>(done), static_cast<long long>(total), fps, int(left) / 60, int(left) % 60);
+    } else {
+      std::snprintf(line, sizeof line, "\r%lld frames  %.0f fps ", static_cast<long long>(done), fps);
+    }
+    std::fputs(line, stderr);
+    drawn_ = true;
+  }
+  void end() {
+    if (drawn_) std::fputs("\n", stderr);
+    drawn_ = false;
+  }
+
+ private:
+  bool on_, drawn_ = false;
+  std::chrono::steady_clock::time_point t0_, last_{};
+};
+
+int run_track(const TrackArgs& a) {
+  int64_t neutral = -1;
+  if (a.neutral != "auto") {
+    try {
+      size_t used = 0;
+      neutral = std::stoll(a.neutral, &used);
+      if (used != a.neutral.size() || neutral < 0) throw std::invalid_argument("");
+    } catch (const std::exception&) {
+      throw Failure("--neutral-frame: expected a frame number (0-based) or 'auto', got '" + a.neutral + "'", 2);
+    }
+  }
+  if (!std::filesystem::exists(a.video)) throw Failure(a.video + ": no such file");
+
+  // Everything that can be refused is checked before tracking starts.
+  AtomicOutput fap_out(a.output);
+  std::unique_ptr<AtomicOutput> curves_out, debug_out;
+  if (!a.curves.empty()) curves_out = std::make_unique<AtomicOutput>(a.curves);
+  if (!a.debug.empty()) {
+    render::video_kind(a.debug);  // throws for an unknown extension
+    debug_out = std::make_unique<AtomicOutput>(a.debug);
+  }
+
+  render::LandmarkDetector detector;
+  TrackOptions opt;
+  opt.landmark_interval = std::max(1, a.landmark_interval);
+  opt.smooth = !a.no_smooth;
+  opt.max_frames = a.max_frames;
+  ProgressBar bar(a.progress || (!a.quiet && isatty(2)));
+  opt.progress = [&](int64_t done, int64_t total) { bar.update(done, total); };
+
+  std::unique_ptr<render::VideoWriter> overlay;
+  fap::Rational rate{25, 1};
+  if (debug_out) {
+    render::VideoReader probe(a.video);
+    rate = probe.rate();
+    render::VideoOptions vo;
+    vo.rate = rate;
+    vo.preset = "veryfast";
+    overlay = render::open_video(debug_out->temp_path(), probe.size(), vo);
+    opt.on_frame = [&](int64_t, const cv::Mat& bgr, const TrackedFrame& f) {
+      cv::Mat canvas = bgr.clone();
+      draw_overlay(canvas, f);
+      overlay->write(canvas);
+    };
+  }
+
+  Track track;
+  try {
+    track = track_video(a.video, detector, opt);
+  } catch (...) {
+    bar.end();
+    throw;
+  }
+  bar.end();
+  Encoded enc = encode_track(track, neutral);
+
+  if (track.lost > 0) {
+    int64_t first = 0;
+    while (track.frames[size_t(first)].found) ++first;
+    std::fprintf(stderr,
+                 "feri: warning: %s: the face was lost in %lld of %zu frames (first at frame %lld); those frames "
+                 "are written with every FAP masked out\n",
+                 a.video.c_str(), static_cast<long long>(track.lost), track.frames.size(), static_cast<long long>(first));
+  }
+
+  fap::Header h;
+  h.version = "2.1";
+  h.name = a.name.empty() ? std::filesystem::path(a.video).stem().string() : a.name;
+  h.rate = track.rate;
+  h.rate_text = fap::format_rate(track.rate);
+  h.declared = int64_t(enc.frames.size());
+  {
+    fap::Writer w(fap_out.file());
+    w.header(h);
+    for (const fap::Frame& f : enc.frames) w.frame(f);
+    w.flush();
+  }
+  if (curves_out) {
+    const std::string j = curves_json(track);
+    if (std::fwrite(j.data(), 1, j.size(), curves_out->file()) != j.size())
+      throw Failure(a.curves + ": cannot write the curves");
+  }
+  if (overlay) overlay->finish();
+  fap_out.commit();
+  if (curves_out) curves_out->commit();
+  if (debug_out) debug_out->commit();
+
+  if (!a.quiet) {
+    std::fprintf(stderr, "feri: %s: %zu frames at %s fps tracked in %.1f s (%.0f frames/s), %lld lost; neutral frame %lld%s\n",
+                 a.video.c_str(), track.frames.size(), fap::format_rate(track.rate).c_str(), track.seconds,
+                 double(track.frames.size()) / std::max(1e-9, track.seconds), static_cast<long long>(track.lost),
+                 static_cast<long long>(enc.neutral), neutral < 0 ? " (auto)" : "");
+  }
+  return 0;
+}
+
+}  // namespace
+
+Action setup_track(CLI::App& app) {
+  auto a = std::make_shared<TrackArgs>();
+  app.add_option("video", a->video, "Video of a real face (any file libav reads)")->required();
+  app.add_option("-o,--output", a->output, "FAP file to write (canonical dialect; '-' for standard output)")->required();
+  app.add_option("--neutral-frame", a->neutral,
+                 "Frame (0-based) that defines the FAPU and the zero of every FAP, or 'auto': among the first 5 s, "
+                 "the frame with the smallest mouth opening plus deviation of mouth width, brow height, eye opening "
+                 "and head pose from their medians")
+      ->default_str("auto");
+  app.add_option("--curves", a->curves, "Write the dense edge curves (and landmarks, pose) per frame as JSON");
+  app.add_option("--debug", a->debug, "Write the video with landmarks and curves drawn (.mp4, .mkv, ...)");
+  app.add_option("--max-frames", a->max_frames, "Track only the first N frames");
+  app.add_option("--landmark-interval", a->landmark_interval,
+                 "Run dlib's shape predictor every N frames, Lucas-Kanade flow in between (default 1)");
+  app.add_option("--name", a->name, "Name in the FAP header (default: the video's file name)");
+  app.add_flag("--no-smooth", a->no_smooth, "Do not smooth the landmarks (one-euro filter)");
+  app.add_flag("--progress", a->progress, "Show the progress bar even when standard error is not a terminal");
+  app.add_flag("-q,--quiet", a->quiet, "No progress bar and no summary");
+  return [a] {
+    try {
+      return run_track(*a);
+    } catch (const TrackError& e) {
+      throw Failure(e.what());
+    } catch (const render::VideoError& e) {
+      throw Failure(e.what());
+    }
+  };
+}
+
+}  // namespace feri::tools
