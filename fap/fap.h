@@ -54,6 +54,14 @@ constexpr int kNumExpressions = 7;
 const char* viseme_name(int v);      // "none", "p_b_m", ...; "" when out of range
 const char* expression_name(int e);  // "neutral", "joy", ...
 
+// The feature points a FAP moves: its own (weight 1) first, then those spec/fap-influence.tsv
+// adds (the jaw carries the lower lip). Empty for FAPs without a feature point.
+struct Influence {
+  const char* feature_point;
+  double weight;
+};
+std::span<const Influence> fap_influences(int number);
+
 // ---------------------------------------------------------------------------------------
 // Feature points and FAPU
 

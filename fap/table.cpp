@@ -1,6 +1,8 @@
 // The FAP, feature-point, viseme and expression tables, generated from spec/*.tsv.
 #include <charconv>
+#include <cstdlib>
 #include <string>
+#include <vector>
 
 #include "fap/fap.h"
 
@@ -20,6 +22,26 @@ constexpr NameRow kNames[] = {
 
 constexpr FeaturePointInfo kFeaturePoints[] = {
 #include "feature_points.inc"
+};
+
+struct InfluenceRow {
+  const char *fap, *feature_point, *weight;
+};
+constexpr InfluenceRow kInfluenceRows[] = {
+#include "fap_influence.inc"
+};
+
+// Per FAP: its own point, then the table's extra points (built once).
+struct Influences {
+  std::vector<Influence> per_fap[kNumFaps + 1];
+  Influences() {
+    for (const FapInfo& f : kFaps)
+      if (*f.feature_point && f.axis != Axis::None) per_fap[f.number].push_back({f.feature_point, 1.0});
+    for (const InfluenceRow& r : kInfluenceRows) {
+      int n = std::atoi(r.fap);
+      if (n >= 1 && n <= kNumFaps) per_fap[n].push_back({r.feature_point, std::atof(r.weight)});
+    }
+  }
 };
 
 const char* find_name(std::string_view kind, int n) {
@@ -57,6 +79,12 @@ const char* unit_name(Unit u) {
     case Unit::None: break;
   }
   return "-";
+}
+
+std::span<const Influence> fap_influences(int number) {
+  static const Influences table;
+  if (number < 1 || number > kNumFaps) return {};
+  return table.per_fap[number];
 }
 
 const char* viseme_name(int v) { return find_name("viseme", v); }
