@@ -1,0 +1,165 @@
+#include "render/deform.h"
+
+#include <Eigen/Dense>
+#include <cmath>
+
+namespace feri::render {
+namespace {
+
+// The thin-plate kernel r^2 log r (0 at r = 0).
+double tps_kernel(double dx, double dy) {
+  double r2 = dx * dx + dy * dy;
+  return r2 > 0 ? 0.5 * r2 * std::log(r2) : 0.0;
+}
+
+bool is_rotation(int fap) { return fap >= 48 && fap <= 50; }
+
+}  // namespace
+
+bool Deformer::ignored(int fap) {
+  return (fap >= 43 && fap <= 47) || fap >= 65 || fap == 14 || fap == 16 || fap == 17 || fap == 27 || fap == 28 ||
+         fap == 29 || fap == 30;
+}
+
+Deformer::Deformer(const FaceModel& face) {
+  const Mesh& mesh = face.mesh;
+  const size_t nv = mesh.vertices.size();
+  rest_.resize(nv);
+  depth_.resize(nv);
+  for (size_t i = 0; i < nv; ++i) {
+    rest_[i] = mesh.vertices[i].p;
+    depth_[i] = mesh.vertices[i].depth;
+  }
+
+  // What each FAP moves, in image pixels per unit of value.
+  for (int n = 3; n <= fap::kNumFaps; ++n) {
+    if (ignored(n) || is_rotation(n)) continue;
+    fap::Vec3 d = fap::displacement(n, 1.0, face.fapu);
+    // Face frame (x to the face's left, y up) to image (x right, y down): both negate.
+    const float dx = float(-d.x), dy = float(-d.y);
+    if (dx == 0 && dy == 0) continue;
+    for (const fap::Influence& in : fap::fap_influences(n)) {
+      int v = mesh.find_feature(in.feature_point);
+      if (v >= 0) moves_[n].push_back({v, float(dx * in.weight), float(dy * in.weight)});
+    }
+  }
+
+  for (size_t i = 0; i < nv; ++i)
+    (mesh.vertices[i].role == VertexRole::Passive ? passive_ : control_).push_back(int(i));
+
+  // Thin-plate spline through the control vertices, solved once: the passive displacements
+  // are spline_ (passive x control) times the control displacements. Coordinates are
+  // scaled to about unit size for conditioning; a small regulariser keeps coincident
+  // control points (closed lips: upper and lower inner lip at one place) solvable.
+  const size_t n = control_.size(), m = passive_.size();
+  double scale = 1.0 / std::max<double>(1.0, std::max(face.photo.width, face.photo.height));
+  Eigen::MatrixXd L = Eigen::MatrixXd::Zero(Eigen::Index(n + 3), Eigen::Index(n + 3));
+  for (size_t a = 0; a < n; ++a) {
+    const cv::Point2f& pa = rest_[size_t(control_[a])];
+    for (size_t b = 0; b < n; ++b) {
+      const cv::Point2f& pb = rest_[size_t(control_[b])];
+      L(Eigen::Index(a), Eigen::Index(b)) = tps_kernel((pa.x - pb.x) * scale, (pa.y - pb.y) * scale);
+    }
+    L(Eigen::Index(a), Eigen::Index(a)) += 1e-6;
+    Eigen::Index r = Eigen::Index(a);
+    L(r, Eigen::Index(n)) = L(Eigen::Index(n), r) = 1.0;
+    L(r, Eigen::Index(n + 1)) = L(Eigen::Index(n + 1), r) = pa.x * scale;
+    L(r, Eigen::Index(n + 2)) = L(Eigen::Index(n + 2), r) = pa.y * scale;
+  }
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(Eigen::Index(n + 3), Eigen::Index(n));
+  rhs.topRows(Eigen::Index(n)).setIdentity();
+  Eigen::MatrixXd W = L.partialPivLu().solve(rhs);  // spline coefficients per unit control displacement
+  spline_.assign(m * n, 0.f);
+  Eigen::RowVectorXd row(Eigen::Index(n + 3));
+  for (size_t i = 0; i < m; ++i) {
+    const cv::Point2f& p = rest_[size_t(passive_[i])];
+    for (size_t a = 0; a < n; ++a) {
+      const cv::Point2f& c = rest_[size_t(control_[a])];
+      row(Eigen::Index(a)) = tps_kernel((p.x - c.x) * scale, (p.y - c.y) * scale);
+    }
+    row(Eigen::Index(n)) = 1.0;
+    row(Eigen::Index(n + 1)) = p.x * scale;
+    row(Eigen::Index(n + 2)) = p.y * scale;
+    Eigen::RowVectorXd coeff = row * W;
+    for (size_t a = 0; a < n; ++a) spline_[i * n + a] = float(coeff(Eigen::Index(a)));
+  }
+
+  // Head rotation weight: 1 on feature vertices, 0 on the border, the spline in between.
+  head_weight_.assign(nv, 0.f);
+  std::vector<float> cw(n);
+  for (size_t a = 0; a < n; ++a) {
+    cw[a] = mesh.vertices[size_t(control_[a])].role == VertexRole::Border ? 0.f : 1.f;
+    head_weight_[size_t(control_[a])] = cw[a];
+  }
+  for (size_t i = 0; i < m; ++i) {
+    float w = 0;
+    for (size_t a = 0; a < n; ++a) w += spline_[i * n + a] * cw[a];
+    head_weight_[size_t(passive_[i])] = std::clamp(w, 0.f, 1.f);
+  }
+
+  // The head pivot (MPEG-4 point 7.1, the top of the spine) is not on a frontal photo's
+  // mesh: take the point below the eyes' midpoint at the chin's height.
+  auto fp = [&](const char* id, cv::Point2f fallback) {
+    auto it = face.feature_points.find(id);
+    return it != face.feature_points.end() ? it->second : fallback;
+  };
+  cv::Point2f centre(face.photo.width / 2.f, face.photo.height / 2.f);
+  cv::Point2f eyes = (fp("3.5", centre) + fp("3.6", centre)) * 0.5f;
+  cv::Point2f chin = fp("2.1", centre);
+  pivot_ = {eyes.x, chin.y};
+}
+
+Deformer::Deformer(Deformer&&) noexcept = default;
+Deformer& Deformer::operator=(Deformer&&) noexcept = default;
+Deformer::~Deformer() = default;
+
+void Deformer::deform(const fap::Frame& f, std::vector<cv::Point2f>& out) const {
+  const size_t nv = rest_.size();
+  out.assign(rest_.begin(), rest_.end());
+  std::vector<cv::Point2f> disp(nv, cv::Point2f(0, 0));
+  for (int n = 3; n <= fap::kNumFaps; ++n) {
+    const float v = float(f.value(n));
+    if (v == 0) continue;
+    for (const Move& mv : moves_[n]) disp[size_t(mv.vertex)] += cv::Point2f(mv.dx * v, mv.dy * v);
+  }
+  const size_t n = control_.size();
+  for (size_t i = 0; i < passive_.size(); ++i) {
+    const float* row = &spline_[i * n];
+    float x = 0, y = 0;
+    for (size_t a = 0; a < n; ++a) {
+      const cv::Point2f& d = disp[size_t(control_[a])];
+      x += row[a] * d.x;
+      y += row[a] * d.y;
+    }
+    disp[size_t(passive_[i])] = {x, y};
+  }
+  for (size_t i = 0; i < nv; ++i) out[i] += disp[i];
+
+  // Head rotation about the pivot (angles in radians; FAP directions from spec/faps.tsv:
+  // pitch positive down, yaw positive to the face's left = the image's right, roll positive
+  // to the face's right = counter-clockwise on screen).
+  const double pitch = f.value(48) * fap::Fapu::au, yaw = f.value(49) * fap::Fapu::au, roll = f.value(50) * fap::Fapu::au;
+  if (pitch == 0 && yaw == 0 && roll == 0) return;
+  const float cy = float(std::cos(yaw)), sy = float(std::sin(yaw));
+  const float cp = float(std::cos(pitch)), sp = float(std::sin(pitch));
+  const float cr = float(std::cos(roll)), sr = float(std::sin(roll));
+  for (size_t i = 0; i < nv; ++i) {
+    const float w = head_weight_[i];
+    if (w == 0) continue;
+    const cv::Point2f q = out[i] - pivot_;
+    const float d = depth_[i];
+    // Weak perspective: yaw and pitch shift each vertex by its depth and shorten the rest.
+    float x = q.x * cy + d * sy;
+    float y = q.y * cp + d * sp;
+    cv::Point2f r(x * cr + y * sr, -x * sr + y * cr);
+    out[i] += (r - q) * w;
+  }
+}
+
+std::vector<cv::Point2f> Deformer::deform(const fap::Frame& f) const {
+  std::vector<cv::Point2f> out;
+  deform(f, out);
+  return out;
+}
+
+}  // namespace feri::render
