@@ -1,0 +1,181 @@
+#include "render/composite.h"
+
+#include <algorithm>
+#include <cmath>
+#include <opencv2/imgproc.hpp>
+
+namespace feri::render {
+namespace {
+
+cv::Vec3b sample(const cv::Mat& img, float x, float y) {
+  x = std::clamp(x, 0.f, float(img.cols - 1));
+  y = std::clamp(y, 0.f, float(img.rows - 1));
+  int x0 = int(x), y0 = int(y);
+  int x1 = std::min(x0 + 1, img.cols - 1), y1 = std::min(y0 + 1, img.rows - 1);
+  float fx = x - x0, fy = y - y0;
+  const cv::Vec3b &a = img.at<cv::Vec3b>(y0, x0), &b = img.at<cv::Vec3b>(y0, x1);
+  const cv::Vec3b &c = img.at<cv::Vec3b>(y1, x0), &d = img.at<cv::Vec3b>(y1, x1);
+  cv::Vec3b o;
+  for (int k = 0; k < 3; ++k)
+    o[k] = cv::saturate_cast<uchar>((a[k] * (1 - fx) + b[k] * fx) * (1 - fy) + (c[k] * (1 - fx) + d[k] * fx) * fy);
+  return o;
+}
+
+// The union of triangles (at `pts`) as a mask over `box`; false when the box is empty.
+bool triangle_mask(const std::vector<int>& tris, const Mesh& mesh, const std::vector<cv::Point2f>& pts, cv::Size size,
+                   cv::Rect& box, cv::Mat& mask) {
+  std::vector<cv::Point2f> corners;
+  for (int t : tris)
+    for (int v : mesh.triangles[size_t(t)].v) corners.push_back(pts[size_t(v)]);
+  if (corners.empty()) return false;
+  box = cv::boundingRect(corners) & cv::Rect(0, 0, size.width, size.height);
+  if (box.area() == 0) return false;
+  mask = cv::Mat::zeros(box.size(), CV_8U);
+  constexpr int kShift = 4;  // sub-pixel vertices
+  for (int t : tris) {
+    const auto& v = mesh.triangles[size_t(t)].v;
+    const cv::Point2f e1 = pts[size_t(v[1])] - pts[size_t(v[0])], e2 = pts[size_t(v[2])] - pts[size_t(v[0])];
+    if (std::fabs(e1.cross(e2)) < 1.0f) continue;  // collapsed (closed lips or lids): nothing to draw
+    cv::Point p[3];
+    for (int k = 0; k < 3; ++k) {
+      cv::Point2f q = pts[size_t(mesh.triangles[size_t(t)].v[size_t(k)])] - cv::Point2f(float(box.x), float(box.y));
+      p[k] = cv::Point(int(std::lround(q.x * (1 << kShift))), int(std::lround(q.y * (1 << kShift))));
+    }
+    cv::fillConvexPoly(mask, p, 3, cv::Scalar(255), cv::LINE_8, kShift);
+  }
+  return cv::countNonZero(mask) > 0;
+}
+
+}  // namespace
+
+Compositor::Compositor(const FaceModel& face, const cv::Mat& photo, int threads)
+    : photo_(photo), mesh_(face.mesh), warper_(threads) {
+  for (const Triangle& t : mesh_.triangles) tris_.push_back(t.v);
+  for (const MeshVertex& v : mesh_.vertices) rest_.push_back(v.p);
+  const char* corners[2][2] = {{"3.11", "3.7"}, {"3.12", "3.8"}};
+  const char* pupils[2] = {"3.5", "3.6"};
+  const Region regions[2] = {Region::EyeLeft, Region::EyeRight};
+  for (size_t i = 0; i < mesh_.triangles.size(); ++i) {
+    if (mesh_.triangles[i].region == Region::MouthInterior) mouth_tris_.push_back(int(i));
+    for (int e = 0; e < 2; ++e)
+      if (mesh_.triangles[i].region == regions[e]) eyes_[e].triangles.push_back(int(i));
+  }
+  for (int e = 0; e < 2; ++e) {
+    Eye& eye = eyes_[e];
+    eye.corner_a = mesh_.find_feature(corners[e][0]);
+    eye.corner_b = mesh_.find_feature(corners[e][1]);
+    eye.yaw_fap = e == 0 ? 23 : 24;
+    eye.pitch_fap = e == 0 ? 25 : 26;
+    auto it = face.feature_points.find(pupils[e]);
+    if (it != face.feature_points.end()) eye.pupil = it->second;
+    eye.iris_radius = float(face.fapu.irisd * 1024.0 * 0.5);
+    if (eye.corner_a >= 0 && eye.corner_b >= 0)
+      eye.eyeball_radius = float(cv::norm(rest_[size_t(eye.corner_a)] - rest_[size_t(eye.corner_b)]) * 0.5);
+    // The sclera colour: the median of the eye opening outside the iris disc.
+    cv::Rect box;
+    cv::Mat mask;
+    std::vector<uchar> ch[3];
+    if (triangle_mask(eye.triangles, mesh_, rest_, photo_.size(), box, mask))
+      for (int y = 0; y < box.height; ++y)
+        for (int x = 0; x < box.width; ++x) {
+          cv::Point2f p(float(x + box.x), float(y + box.y));
+          if (!mask.at<uchar>(y, x) || cv::norm(p - eye.pupil) < eye.iris_radius * 1.1) continue;
+          const cv::Vec3b& c = photo_.at<cv::Vec3b>(y + box.y, x + box.x);
+          for (int k = 0; k < 3; ++k) ch[k].push_back(c[k]);
+        }
+    eye.sclera = cv::Vec3b(215, 215, 225);
+    for (int k = 0; k < 3; ++k)
+      if (!ch[k].empty()) {
+        std::nth_element(ch[k].begin(), ch[k].begin() + long(ch[k].size() * 3 / 4), ch[k].end());
+        eye.sclera[k] = ch[k][ch[k].size() * 3 / 4];  // upper quartile: the sclera, not lashes
+      }
+  }
+  int l = mesh_.find_feature("8.3"), r = mesh_.find_feature("8.4");
+  if (l >= 0 && r >= 0) mouth_width_ = std::max(1.f, float(cv::norm(rest_[size_t(l)] - rest_[size_t(r)])));
+}
+
+void Compositor::render(const std::vector<cv::Point2f>& deformed, const fap::Frame& f, cv::Mat& out) {
+  warper_.warp(photo_, rest_, deformed, tris_, out);
+  for (const Eye& e : eyes_) composite_eye(e, deformed, f, out);
+  composite_mouth(deformed, out);
+  for (const Layer& layer : layers_) layer(out, deformed, f);
+}
+
+void Compositor::composite_eye(const Eye& e, const std::vector<cv::Point2f>& deformed, const fap::Frame& f,
+                               cv::Mat& out) const {
+  if (e.triangles.empty() || e.corner_a < 0 || e.corner_b < 0) return;
+  // The eye moves rigidly with its corners; the iris turns inside it.
+  cv::Point2f t = ((deformed[size_t(e.corner_a)] - rest_[size_t(e.corner_a)]) +
+                   (deformed[size_t(e.corner_b)] - rest_[size_t(e.corner_b)])) * 0.5f;
+  const double yaw = f.value(e.yaw_fap) * fap::Fapu::au, pitch = f.value(e.pitch_fap) * fap::Fapu::au;
+  // Eyeball yaw is positive to the face's left (the image's right), pitch positive down.
+  cv::Point2f shift(float(e.eyeball_radius * std::sin(yaw)), float(e.eyeball_radius * std::sin(pitch)));
+  const bool turned = shift.x != 0 || shift.y != 0;
+  cv::Rect box;
+  cv::Mat mask;
+  if (!triangle_mask(e.triangles, mesh_, deformed, out.size(), box, mask)) return;
+  const float r2 = e.iris_radius * e.iris_radius;
+  for (int y = 0; y < box.height; ++y) {
+    const uchar* m = mask.ptr<uchar>(y);
+    cv::Vec3b* o = out.ptr<cv::Vec3b>(y + box.y) + box.x;
+    for (int x = 0; x < box.width; ++x) {
+      if (!m[x]) continue;
+      cv::Point2f q(float(x + box.x) - t.x, float(y + box.y) - t.y);  // in the photo
+      if (!turned) {
+        o[x] = sample(photo_, q.x, q.y);
+        continue;
+      }
+      cv::Point2f dn = q - (e.pupil + shift), d0 = q - e.pupil;
+      if (dn.dot(dn) < r2)
+        o[x] = sample(photo_, q.x - shift.x, q.y - shift.y);  // the turned iris
+      else if (d0.dot(d0) < r2)
+        o[x] = e.sclera;  // where the iris was
+      else
+        o[x] = sample(photo_, q.x, q.y);
+    }
+  }
+}
+
+void Compositor::composite_mouth(const std::vector<cv::Point2f>& deformed, cv::Mat& out) const {
+  cv::Rect box;
+  cv::Mat mask;
+  if (mouth_tris_.empty() || !triangle_mask(mouth_tris_, mesh_, deformed, out.size(), box, mask)) return;
+  // Soft edge: a small blur of the mask is the alpha.
+  cv::Mat alpha;
+  cv::GaussianBlur(mask, alpha, cv::Size(3, 3), 0.8);
+  const float upper_max = mouth_width_ * 0.10f, lower_max = mouth_width_ * 0.06f;
+  const float cx = box.width * 0.5f;
+  for (int x = 0; x < box.width; ++x) {
+    int top = -1, bottom = -1;
+    for (int y = 0; y < box.height; ++y)
+      if (mask.at<uchar>(y, x)) {
+        if (top < 0) top = y;
+        bottom = y;
+      }
+    if (top < 0) continue;
+    const float h = float(bottom - top + 1);
+    if (h < 2) continue;  // lips barely apart: no cavity to show
+    const float fade = std::min(1.f, (h - 1.f) / 3.f);
+    const float upper = std::min(h * 0.35f, upper_max), lower = std::min(h * 0.2f, lower_max);
+    // Teeth darken towards the corners, the cavity towards its middle.
+    const float side = 1.f - 0.45f * std::min(1.f, std::fabs(x - cx) / std::max(1.f, cx));
+    for (int y = std::max(0, top - 1); y <= std::min(box.height - 1, bottom + 1); ++y) {
+      const float a = alpha.at<uchar>(y, x) / 255.f * fade;
+      if (a <= 0) continue;
+      const float dy = float(y - top);
+      cv::Vec3f c;
+      if (dy < upper) {
+        c = cv::Vec3f(200, 212, 220) * side;
+      } else if (float(bottom - y) < lower) {
+        c = cv::Vec3f(180, 192, 200) * side;
+      } else {
+        float mid = 1.f - std::fabs((dy - h * 0.5f) / std::max(1.f, h * 0.5f));
+        c = cv::Vec3f(40, 32, 80) * (1.f - 0.6f * mid) * side;
+      }
+      cv::Vec3b& o = out.at<cv::Vec3b>(y + box.y, x + box.x);
+      for (int k = 0; k < 3; ++k) o[k] = cv::saturate_cast<uchar>(o[k] * (1 - a) + c[k] * a);
+    }
+  }
+}
+
+}  // namespace feri::render

@@ -1,0 +1,57 @@
+// The compositor: one output frame from the photo and the deformed mesh.
+//
+//  1. The piecewise-affine warp of the whole photo (render/warp.h).
+//  2. Eyes: inside each deformed eye opening, the photo's own eye (sclera and iris) moved
+//     rigidly with the eye corners, never stretched, so lids close over it; the iris turns
+//     with FAPs 23-26 and the place it leaves shows sclera.
+//  3. Mouth: where the lips part, a shaded cavity with upper and lower teeth bands, so an
+//     open mouth never shows stretched lip skin.
+//  4. Layers (the wrinkle model) multiply in last, through the hook.
+#pragma once
+
+#include <functional>
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "fap/fap.h"
+#include "render/face_model.h"
+#include "render/warp.h"
+
+namespace feri::render {
+
+// A layer applied to the finished frame: (frame, deformed vertices, resolved FAP frame).
+using Layer = std::function<void(cv::Mat& bgr, const std::vector<cv::Point2f>& deformed, const fap::Frame& f)>;
+
+class Compositor {
+ public:
+  // photo: the face's 8-bit BGR photo (kept by reference: it must outlive the compositor).
+  Compositor(const FaceModel& face, const cv::Mat& photo, int threads = 0);
+
+  void render(const std::vector<cv::Point2f>& deformed, const fap::Frame& resolved, cv::Mat& out);
+  void add_layer(Layer layer) { layers_.push_back(std::move(layer)); }
+
+ private:
+  struct Eye {
+    std::vector<int> triangles;  // Region::EyeLeft/EyeRight
+    int corner_a = -1, corner_b = -1;
+    cv::Point2f pupil;          // in the photo
+    float iris_radius = 0;
+    float eyeball_radius = 0;   // for FAP 23-26 angle to shift
+    cv::Vec3b sclera;           // typical sclera colour of the photo
+    int yaw_fap, pitch_fap;
+  };
+  void composite_eye(const Eye& e, const std::vector<cv::Point2f>& deformed, const fap::Frame& f, cv::Mat& out) const;
+  void composite_mouth(const std::vector<cv::Point2f>& deformed, cv::Mat& out) const;
+
+  const cv::Mat& photo_;
+  const Mesh& mesh_;
+  Warper warper_;
+  std::vector<Tri> tris_;
+  std::vector<cv::Point2f> rest_;
+  std::vector<int> mouth_tris_;
+  Eye eyes_[2];
+  float mouth_width_ = 1;
+  std::vector<Layer> layers_;
+};
+
+}  // namespace feri::render
