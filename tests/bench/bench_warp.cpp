@@ -175,7 +175,9 @@ class Reporter : public benchmark::ConsoleReporter {
     ConsoleReporter::ReportRuns(runs);
     for (const auto& r : runs) {
       auto it = r.counters.find("fps");
-      if (it != r.counters.end() && r.run_type == Run::RT_Iteration) fps[r.benchmark_name()] = it->second.value;
+      if (it == r.counters.end()) continue;
+      // One figure per benchmark: the run itself, or the median of --benchmark_repetitions.
+      if (r.run_type == Run::RT_Iteration || r.aggregate_name == "median") fps[r.run_name.str()] = it->second.value;
     }
   }
 };
