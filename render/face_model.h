@@ -14,6 +14,7 @@
 #include <opencv2/core.hpp>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "fap/fap.h"
@@ -30,6 +31,7 @@ enum class VertexRole : uint8_t {
   Border,   // on the image border: never moves, so the background never tears
 };
 const char* role_name(VertexRole r);  // "feature", "passive", "border"
+VertexRole parse_role(std::string_view name);  // throws std::invalid_argument
 
 struct MeshVertex {
   cv::Point2f p;              // image pixels
@@ -42,6 +44,7 @@ struct MeshVertex {
 // What a triangle covers; the compositor treats the holes in the face specially.
 enum class Region : uint8_t { Skin, MouthInterior, EyeLeft, EyeRight, Background };
 const char* region_name(Region r);  // "skin", "mouth", "eye_left", "eye_right", "background"
+Region parse_region(std::string_view name);  // throws std::invalid_argument
 
 struct Triangle {
   std::array<int, 3> v{};  // vertex indices, clockwise on screen (Mesh::signed_area2 > 0)
@@ -98,9 +101,10 @@ struct FaceModel {
   fap::FeaturePoints face_frame_points() const;
 };
 
-// Image pixels <-> MPEG-4 face frame: x negated (the face's left is the image's right when
-// the face looks at the camera), y negated (up). Depth maps to z (towards the viewer).
-// The origin is the image origin: only differences between points are meaningful.
+// Image pixels <-> MPEG-4 face frame: y negated (up); x kept, because a face looking at the
+// camera has its left on the image's right, so "x to the face's left" is image +x (that is
+// what makes ES0 = 3.5.x - 3.6.x and MW0 = 8.3.x - 8.4.x positive). Depth maps to z
+// (towards the viewer). The origin is the image origin: only differences are meaningful.
 fap::Vec3 image_to_face(cv::Point2f p, double depth = 0);
 cv::Point2f face_to_image(const fap::Vec3& v);
 

@@ -7,6 +7,8 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
+#include "render/face_model.h"  // kNumLandmarks, image_to_face()
+
 namespace feri::render {
 
 struct DetectedFace {
@@ -23,8 +25,8 @@ class LandmarkDetector {
   LandmarkDetector(LandmarkDetector&&) noexcept;
   LandmarkDetector& operator=(LandmarkDetector&&) noexcept;
 
-  // Faces in an 8-bit BGR image, largest first. Small images are upsampled once so that
-  // faces down to ~40 px are found.
+  // Faces in an 8-bit BGR image, largest first. When none is found at full size, photos
+  // under a megapixel are searched again upsampled, so faces down to ~40 px are found.
   std::vector<DetectedFace> detect(const cv::Mat& bgr) const;
   // The 68 iBUG landmarks of the face in `box`, image pixels.
   std::vector<cv::Point2f> landmarks(const cv::Mat& bgr, const cv::Rect& box) const;

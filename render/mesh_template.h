@@ -34,9 +34,10 @@ struct MeshTemplate {
   Curves curves;
   int num_spokes = 0;
   std::vector<double> ring_t;      // where rings 1 and 2 sit between outline and border (0..1)
-  std::array<int, 4> corner_spokes{};  // spokes whose border vertex is an image corner (TL, TR, BR, BL)
-  // vertex index by (ring, spoke)
-  std::vector<std::array<int, 4>> spoke_vertices;
+  // Spokes whose border vertex is an image corner, in spoke order: bottom-left,
+  // bottom-right, top-right, top-left (spokes run down the jaw, then over the forehead).
+  std::array<int, 4> corner_spokes{};
+  std::vector<std::array<int, 4>> spoke_vertices;  // [spoke][ring] -> vertex index
 };
 
 // The template from spec/ (loaded once, cached). Throws std::runtime_error naming the file.
@@ -46,5 +47,10 @@ std::filesystem::path mesh_template_path();  // FERI_SOURCE_DIR/spec/face-mesh-t
 // Validates topology: indices, orientation, every edge of a curve is a mesh edge. Returns
 // the problems found (empty when valid).
 std::vector<std::string> check_mesh_template(const MeshTemplate& t);
+
+// Places the two rings and the border from the outline (ring 0) positions already in
+// `pos` (one entry per template vertex): border vertices evenly along the image sides
+// between the corner spokes (the rectangle [0, w-1] x [0, h-1]), rings between.
+void place_outer_vertices(const MeshTemplate& t, std::vector<cv::Point2f>& pos, cv::Size image);
 
 }  // namespace feri::render

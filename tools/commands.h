@@ -31,5 +31,7 @@ Action setup_check(CLI::App&);
 Action setup_convert(CLI::App&);
 Action setup_plot(CLI::App&);
 Action setup_track(CLI::App&);
+Action setup_fit(CLI::App&);
+Action setup_render(CLI::App&);
 
 }  // namespace feri::tools

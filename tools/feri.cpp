@@ -17,6 +17,8 @@ const Command kCommands[] = {
     {"convert", "Rewrite a FAP file in another dialect, policy or frame rate", setup_convert},
     {"plot", "Draw FAP curves over time into a PNG picture", setup_plot},
     {"track", "Track a video of a real face and write its FAPs (.fap), edge curves and an overlay", setup_track},
+    {"render", "Render a FAP file on one or more faces into a video (H.264, FFV1) or frames (PNG, EXR)", setup_render},
+    {"fit", "Fit the face mesh to a frontal neutral photo and write a face model (JSON)", setup_fit},
 };
 
 }  // namespace
