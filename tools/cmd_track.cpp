@@ -77,9 +77,11 @@ int run_track(const TrackArgs& a) {
   AtomicOutput fap_out(a.output);
   std::unique_ptr<AtomicOutput> curves_out, debug_out;
   if (!a.curves.empty()) curves_out = std::make_unique<AtomicOutput>(a.curves);
+  bool debug_sequence = false;  // png/exr frame files: the writer renames them itself on finish()
   if (!a.debug.empty()) {
-    render::video_kind(a.debug);  // throws for an unknown extension
-    debug_out = std::make_unique<AtomicOutput>(a.debug);
+    const render::VideoKind& k = render::video_kind(a.debug);  // throws for an unknown extension
+    debug_sequence = std::string(k.name) == "png" || std::string(k.name) == "exr";
+    if (!debug_sequence) debug_out = std::make_unique<AtomicOutput>(a.debug);
   }
 
   render::LandmarkDetector detector;
@@ -92,13 +94,13 @@ int run_track(const TrackArgs& a) {
 
   std::unique_ptr<render::VideoWriter> overlay;
   fap::Rational rate{25, 1};
-  if (debug_out) {
+  if (!a.debug.empty()) {
     render::VideoReader probe(a.video);
     rate = probe.rate();
     render::VideoOptions vo;
     vo.rate = rate;
     vo.preset = "veryfast";
-    overlay = render::open_video(debug_out->temp_path(), probe.size(), vo);
+    overlay = render::open_video(debug_sequence ? a.debug : debug_out->temp_path(), probe.size(), vo);
     opt.on_frame = [&](int64_t, const cv::Mat& bgr, const TrackedFrame& f) {
       cv::Mat canvas = bgr.clone();
       draw_overlay(canvas, f);
