@@ -1,0 +1,37 @@
+#include "render/default_face.h"
+
+#include <cstdio>
+
+#include "render/data.h"
+#include "render/fit.h"
+#include "render/mesh_template.h"
+
+namespace feri::render {
+
+FaceModel default_face(const std::function<const LandmarkDetector&()>& detector,
+                       const std::function<void(const std::string&)>& note) {
+  auto say = [&](const std::string& s) {
+    if (note)
+      note(s);
+    else
+      std::fprintf(stderr, "feri: %s\n", s.c_str());
+  };
+  const std::filesystem::path photo = data::require(data::Item::DefaultFace);
+  const std::filesystem::path cached = data::cache_dir() / "default-face.json";
+  std::error_code ec;
+  if (std::filesystem::is_regular_file(cached, ec)) {
+    try {
+      FaceModel m = load_face_model(cached, true);
+      if (m.mesh.template_version == mesh_template().version && std::filesystem::equivalent(m.photo.path, photo, ec))
+        return m;
+    } catch (const std::exception& e) {
+      say(std::string("the cached default face is unusable (") + e.what() + "); fitting it again");
+    }
+  }
+  say("fitting the default face " + photo.string() + " (once; cached in " + cached.string() + ")");
+  FaceModel m = fit_photo(photo, detector());
+  save_face_model(m, cached);
+  return m;
+}
+
+}  // namespace feri::render
