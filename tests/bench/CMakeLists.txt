@@ -9,3 +9,4 @@ endfunction()
 
 feri_bench(bench_fap SOURCES bench_fap.cpp LIBS fap)
 feri_bench(bench_warp SOURCES bench_warp.cpp LIBS feri_render)
+feri_bench(bench_track SOURCES bench_track.cpp LIBS feri_model)
