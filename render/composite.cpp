@@ -90,6 +90,8 @@ Compositor::Compositor(const FaceModel& face, const cv::Mat& photo, int threads)
         eye.sclera[k] = ch[k][ch[k].size() * 3 / 4];  // upper quartile: the sclera, not lashes
       }
   }
+  upper_lip_ = mesh_.find_feature("2.2");
+  lower_lip_ = mesh_.find_feature("2.3");
   int l = mesh_.find_feature("8.3"), r = mesh_.find_feature("8.4");
   if (l >= 0 && r >= 0) mouth_width_ = std::max(1.f, float(cv::norm(rest_[size_t(l)] - rest_[size_t(r)])));
 }
@@ -137,9 +139,16 @@ void Compositor::composite_eye(const Eye& e, const std::vector<cv::Point2f>& def
 }
 
 void Compositor::composite_mouth(const std::vector<cv::Point2f>& deformed, cv::Mat& out) const {
+  // Only the opening beyond the photo's own shows the cavity, so a photo with parted lips
+  // renders unchanged at rest.
+  if (mouth_tris_.empty() || upper_lip_ < 0 || lower_lip_ < 0) return;
+  const float opened = float(cv::norm(deformed[size_t(lower_lip_)] - deformed[size_t(upper_lip_)]) -
+                             cv::norm(rest_[size_t(lower_lip_)] - rest_[size_t(upper_lip_)]));
+  const float open_fade = std::clamp((opened - 1.f) / 4.f, 0.f, 1.f);
+  if (open_fade <= 0) return;
   cv::Rect box;
   cv::Mat mask;
-  if (mouth_tris_.empty() || !triangle_mask(mouth_tris_, mesh_, deformed, out.size(), box, mask)) return;
+  if (!triangle_mask(mouth_tris_, mesh_, deformed, out.size(), box, mask)) return;
   // Soft edge: a small blur of the mask is the alpha.
   cv::Mat alpha;
   cv::GaussianBlur(mask, alpha, cv::Size(3, 3), 0.8);
@@ -155,7 +164,7 @@ void Compositor::composite_mouth(const std::vector<cv::Point2f>& deformed, cv::M
     if (top < 0) continue;
     const float h = float(bottom - top + 1);
     if (h < 2) continue;  // lips barely apart: no cavity to show
-    const float fade = std::min(1.f, (h - 1.f) / 3.f);
+    const float fade = std::min(1.f, (h - 1.f) / 3.f) * open_fade;
     const float upper = std::min(h * 0.35f, upper_max), lower = std::min(h * 0.2f, lower_max);
     // Teeth darken towards the corners, the cavity towards its middle.
     const float side = 1.f - 0.45f * std::min(1.f, std::fabs(x - cx) / std::max(1.f, cx));

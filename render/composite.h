@@ -51,6 +51,7 @@ class Compositor {
   std::vector<int> mouth_tris_;
   Eye eyes_[2];
   float mouth_width_ = 1;
+  int upper_lip_ = -1, lower_lip_ = -1;  // inner lip middles 2.2 and 2.3
   std::vector<Layer> layers_;
 };
 

@@ -35,8 +35,8 @@ Deformer::Deformer(const FaceModel& face) {
   for (int n = 3; n <= fap::kNumFaps; ++n) {
     if (ignored(n) || is_rotation(n)) continue;
     fap::Vec3 d = fap::displacement(n, 1.0, face.fapu);
-    // Face frame (x to the face's left, y up) to image (x right, y down): both negate.
-    const float dx = float(-d.x), dy = float(-d.y);
+    // Face frame (x to the face's left, which is the image's right; y up) to image (y down).
+    const float dx = float(d.x), dy = float(-d.y);
     if (dx == 0 && dy == 0) continue;
     for (const fap::Influence& in : fap::fap_influences(n)) {
       int v = mesh.find_feature(in.feature_point);

@@ -1,0 +1,167 @@
+// The shape-varying mechanism and the compositor on the real default face.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <optional>
+#include <opencv2/imgproc.hpp>
+
+#include "render/composite.h"
+#include "render/default_face.h"
+#include "render/deform.h"
+#include "render/image_io.h"
+
+using namespace feri::render;
+
+namespace {
+
+const FaceModel& face() {
+  static const FaceModel m = [] {
+    std::optional<LandmarkDetector> d;
+    return default_face([&]() -> const LandmarkDetector& {
+      if (!d) d.emplace();
+      return *d;
+    });
+  }();
+  return m;
+}
+
+const cv::Mat& photo() {
+  static const cv::Mat p = read_image_bgr8(face().photo.path);
+  return p;
+}
+
+fap::Frame frame_with(std::initializer_list<std::pair<int, double>> values) {
+  fap::Frame f;
+  for (auto [n, v] : values) f.set(n, v);
+  return f;
+}
+
+int vertex(const char* fp) {
+  int v = face().mesh.find_feature(fp);
+  EXPECT_GE(v, 0) << fp;
+  return v;
+}
+
+}  // namespace
+
+TEST(Deform, NeutralFrameLeavesEveryVertexInPlace) {
+  Deformer d(face());
+  auto out = d.deform(fap::Frame{});
+  ASSERT_EQ(out.size(), face().mesh.vertices.size());
+  for (size_t i = 0; i < out.size(); ++i) EXPECT_EQ(out[i], face().mesh.vertices[i].p) << i;
+}
+
+TEST(Deform, OpenJawMovesTheChinDownByValueTimesMns) {
+  Deformer d(face());
+  const double x = 512;
+  auto out = d.deform(frame_with({{3, x}}));
+  const int chin = vertex("2.1");
+  const cv::Point2f moved = out[size_t(chin)] - face().mesh.vertices[size_t(chin)].p;
+  EXPECT_NEAR(moved.x, 0.0, 1e-4);
+  EXPECT_NEAR(moved.y, x * face().fapu.mns, 1e-3);  // down in the image is +y
+  // The jaw carries the lower lip (spec/fap-influence.tsv) but not the upper lip.
+  EXPECT_NEAR(out[size_t(vertex("2.3"))].y - face().mesh.vertices[size_t(vertex("2.3"))].p.y, x * face().fapu.mns, 1e-3);
+  EXPECT_EQ(out[size_t(vertex("2.2"))], face().mesh.vertices[size_t(vertex("2.2"))].p);
+}
+
+TEST(Deform, DirectionsFollowTheTable) {
+  Deformer d(face());
+  // stretch_l_cornerlip: the face's left is the image's right (+x).
+  auto out = d.deform(frame_with({{6, 100}}));
+  EXPECT_NEAR(out[size_t(vertex("2.4"))].x - face().mesh.vertices[size_t(vertex("2.4"))].p.x, 100 * face().fapu.mw, 1e-3);
+  // raise_r_i_eyebrow: up is -y; 40 ENS units.
+  out = d.deform(frame_with({{32, 40}}));
+  EXPECT_NEAR(out[size_t(vertex("4.2"))].y - face().mesh.vertices[size_t(vertex("4.2"))].p.y, -40 * face().fapu.ens, 1e-3);
+  // Two FAPs on one point add: open_jaw and shift_jaw on the chin.
+  out = d.deform(frame_with({{3, 100}, {15, 50}}));
+  cv::Point2f m = out[size_t(vertex("2.1"))] - face().mesh.vertices[size_t(vertex("2.1"))].p;
+  EXPECT_NEAR(m.y, 100 * face().fapu.mns, 1e-3);
+  EXPECT_NEAR(m.x, -50 * face().fapu.mw, 1e-3);  // shift_jaw positive is the face's right: image left
+}
+
+TEST(Deform, BorderNeverMovesAndPassiveVerticesFollowSmoothly) {
+  Deformer d(face());
+  auto out = d.deform(frame_with({{3, 600}, {12, 200}, {13, 200}, {31, 200}, {49, 20000}, {50, 10000}}));
+  const Mesh& mesh = face().mesh;
+  double max_passive = 0;
+  for (size_t i = 0; i < out.size(); ++i) {
+    if (mesh.vertices[i].role == VertexRole::Border) {
+      EXPECT_EQ(out[i], mesh.vertices[i].p) << i;
+    }
+    if (mesh.vertices[i].role == VertexRole::Passive) max_passive = std::max(max_passive, cv::norm(out[i] - mesh.vertices[i].p));
+  }
+  EXPECT_GT(max_passive, 0.5);                        // passive vertices do follow
+  EXPECT_LT(max_passive, 0.25 * face().photo.height);  // and do not fly off
+  // No skin triangle flips under a strong but plausible expression.
+  for (const Triangle& t : mesh.triangles) {
+    if (t.region != Region::Skin) continue;
+    Mesh moved = mesh;
+    for (size_t i = 0; i < out.size(); ++i) moved.vertices[i].p = out[i];
+    EXPECT_GT(moved.signed_area2(t) * mesh.signed_area2(t), -1e-6)
+        << "triangle " << t.v[0] << "," << t.v[1] << "," << t.v[2] << " (" << mesh.vertices[size_t(t.v[0])].fp << " "
+        << mesh.vertices[size_t(t.v[1])].fp << " " << mesh.vertices[size_t(t.v[2])].fp << ")";
+  }
+}
+
+TEST(Deform, HeadRollTurnsTheEyeLine) {
+  Deformer d(face());
+  const double angle = 0.1;  // radians
+  auto out = d.deform(frame_with({{50, angle / fap::Fapu::au}}));
+  cv::Point2f a = out[size_t(vertex("3.7"))], b = out[size_t(vertex("3.8"))];
+  cv::Point2f a0 = face().mesh.vertices[size_t(vertex("3.7"))].p, b0 = face().mesh.vertices[size_t(vertex("3.8"))].p;
+  double before = std::atan2(a0.y - b0.y, a0.x - b0.x), after = std::atan2(a.y - b.y, a.x - b.x);
+  // Roll to the face's right: counter-clockwise on screen, the eye line's angle decreases.
+  EXPECT_NEAR(after - before, -angle, 0.02);
+}
+
+TEST(Composite, AllFapsZeroGivesThePhotoExactly) {
+  Compositor c(face(), photo());
+  Deformer d(face());
+  cv::Mat out;
+  c.render(d.deform(fap::Frame{}), fap::Frame{}, out);
+  ASSERT_EQ(out.size(), photo().size());
+  EXPECT_EQ(cv::norm(out, photo(), cv::NORM_INF), 0.0);
+}
+
+TEST(Composite, OpenMouthShowsTheCavityNotSkin) {
+  Compositor c(face(), photo());
+  Deformer d(face());
+  fap::Frame f = frame_with({{3, 700}});
+  auto pts = d.deform(f);
+  cv::Mat out;
+  c.render(pts, f, out);
+  // The middle of the opening: between the upper inner lip and the lowered lower inner lip.
+  cv::Point2f top = pts[size_t(vertex("2.2"))], bottom = pts[size_t(vertex("2.3"))];
+  ASSERT_GT(bottom.y - top.y, 8.f);
+  cv::Point mid((top + bottom) * 0.5f);
+  cv::Vec3b got = out.at<cv::Vec3b>(mid), skin = photo().at<cv::Vec3b>(mid);
+  // The cavity is dark, much darker than the lip skin there in the photo.
+  EXPECT_LT(got[0] + got[1] + got[2], 200) << "cavity " << got << " photo " << skin;
+  EXPECT_LT(got[2] + 30, skin[2]);
+}
+
+TEST(Composite, ConstantPhotoStaysConstantWhenTheMouthStaysClosed) {
+  cv::Mat flat(photo().size(), CV_8UC3, cv::Scalar(90, 140, 200));
+  Compositor c(face(), flat);
+  Deformer d(face());
+  fap::Frame f = frame_with({{31, 300}, {32, 300}, {35, -100}, {49, 15000}, {50, 8000}});
+  cv::Mat out;
+  c.render(d.deform(f), f, out);
+  EXPECT_EQ(cv::norm(out, flat, cv::NORM_INF), 0.0);
+}
+
+TEST(Composite, VisemeChangesTheMouthRegion) {
+  Compositor c(face(), photo());
+  Deformer d(face());
+  fap::Frame f;
+  f.mask.set(0);
+  f.viseme = {10, 0, 63, 0};  // "A" (car), full weight
+  fap::Frame g = fap::expand_high_level(f);
+  cv::Mat out;
+  c.render(d.deform(g), g, out);
+  cv::Point2f m = face().mesh.vertices[size_t(vertex("2.2"))].p;
+  cv::Rect mouth(int(m.x) - 20, int(m.y) - 10, 40, 30);
+  EXPECT_GT(cv::norm(out(mouth), photo()(mouth), cv::NORM_L1) / mouth.area(), 10.0);
+  cv::Rect forehead(int(m.x) - 20, 20, 40, 20);  // far from the mouth: unchanged
+  EXPECT_EQ(cv::norm(out(forehead), photo()(forehead), cv::NORM_INF), 0.0);
+}
