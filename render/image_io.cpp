@@ -3,6 +3,8 @@
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 #include <opencv2/imgproc.hpp>
+#include <fstream>
+#include <string_view>
 #include <system_error>
 
 namespace feri::render {
@@ -11,6 +13,16 @@ namespace {
 
 [[noreturn]] void fail(const fs::path& path, const std::string& why) {
   throw ImageError(path.string() + ": cannot read the image: " + why);
+}
+
+bool ends_with_jpeg_eoi(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
+  const std::streamoff size = in.tellg();
+  const std::streamoff tail = std::min<std::streamoff>(size, 4096);  // allow trailing padding
+  std::string buf(size_t(tail), '\0');
+  in.seekg(size - tail);
+  in.read(buf.data(), tail);
+  return buf.find("\xFF\xD9") != std::string::npos;
 }
 
 // Decodes to float RGB in [0, 1], upright. Float keeps 16-bit sources exact enough.
@@ -28,6 +40,10 @@ cv::Mat read_rgb32f(const fs::path& path) {
   // libjpeg reports a truncated file only as a warning; OIIO passes it through as an error
   // string after a "successful" read.
   if (std::string e = OIIO::geterror(); !e.empty()) fail(path, e);
+  // ...and OIIO 2.4 does not even do that: it fills the missing rows with grey. A JPEG
+  // ends with its EOI marker (FF D9); entropy-coded data never holds it (FF is stuffed).
+  if (std::string_view(in.file_format_name()) == "jpeg" && !ends_with_jpeg_eoi(path))
+    fail(path, "the JPEG file is truncated (no end-of-image marker)");
 
   OIIO::ImageBuf up = OIIO::ImageBufAlgo::reorient(in);
   if (up.has_error()) fail(path, up.geterror());

@@ -66,12 +66,13 @@ std::vector<cv::Point2f> LandmarkDetector::landmarks(const cv::Mat& bgr, const c
   cv::Mat grey;
   cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
   dlib::cv_image<unsigned char> view(grey);
-  dlib::rectangle r(box.x, box.y, box.x + box.width - 1, box.y + box.height - 1);
-  dlib::full_object_detection s = impl_->predictor(view, r);
-  std::vector<cv::Point2f> pts;
-  pts.reserve(s.num_parts());
-  for (unsigned i = 0; i < s.num_parts(); ++i) pts.emplace_back(float(s.part(i).x()), float(s.part(i).y()));
-  return pts;
+  auto predict = [&](const dlib::drectangle& r) {
+    dlib::full_object_detection s = impl_->predictor(view, r);
+    std::vector<cv::Point2f> pts;
+    for (unsigned i = 0; i < s.num_parts(); ++i) pts.emplace_back(float(s.part(i).x()), float(s.part(i).y()));
+    return pts;
+  };
+  return predict(dlib::drectangle(box.x, box.y, box.x + box.width - 1, box.y + box.height - 1));
 }
 
 }  // namespace feri::render

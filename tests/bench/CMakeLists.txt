@@ -9,4 +9,7 @@ endfunction()
 
 feri_bench(bench_fap SOURCES bench_fap.cpp LIBS fap)
 feri_bench(bench_warp SOURCES bench_warp.cpp LIBS feri_render)
+feri_bench(bench_fit SOURCES bench_fit.cpp LIBS feri_render)
+target_compile_definitions(bench_fit PRIVATE FERI_BIN="$<TARGET_FILE:feri>")
+add_dependencies(bench_fit feri)
 feri_bench(bench_track SOURCES bench_track.cpp LIBS feri_model)
