@@ -9,6 +9,9 @@
 // A summary with frames/s and ratios is printed at the end.
 #include "render/data.h"
 #include "render/video.h"
+#include "render/composite.h"
+#include "render/default_face.h"
+#include "render/deform.h"
 #include "render/warp.h"
 #include "tests/render/test_mesh.h"
 
@@ -16,7 +19,9 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <cmath>
 #include <cstdio>
+#include <optional>
 #include <filesystem>
 #include <map>
 #include <string>
@@ -167,6 +172,100 @@ void BM_WarpAndEncode(benchmark::State& state) {
 }
 BENCHMARK(BM_WarpAndEncode)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 
+// The real thing: the default face fitted with the template mesh (render::default_face),
+// frames of a smile with the jaw opening, through Deformer + Compositor (eyes, mouth cavity).
+struct FaceScene {
+  feri::render::FaceModel model;
+  cv::Mat photo;
+  std::vector<cv::Point2f> rest;
+  std::vector<Tri> tris;
+  std::vector<fap::Frame> frames;
+  std::vector<std::vector<cv::Point2f>> deformed;
+  FaceScene() {
+    std::optional<feri::render::LandmarkDetector> d;
+    model = feri::render::default_face([&]() -> const feri::render::LandmarkDetector& {
+      if (!d) d.emplace();
+      return *d;
+    });
+    photo = cv::imread(model.photo.path.string(), cv::IMREAD_COLOR);
+    for (const auto& v : model.mesh.vertices) rest.push_back(v.p);
+    for (const auto& t : model.mesh.triangles) tris.push_back(t.v);
+    feri::render::Deformer def(model);
+    for (int i = 0; i < kFrames; ++i) {
+      const double w = 0.5 - 0.5 * std::cos(2 * M_PI * i / kFrames);
+      fap::Frame f;
+      for (int n : {12, 13, 59, 60}) f.set(n, 220 * w);
+      for (int n : {6, 7, 53, 54}) f.set(n, 120 * w);
+      f.set(3, 400 * w);
+      f.set(31, 150 * w), f.set(32, 150 * w);
+      frames.push_back(f);
+      deformed.push_back(def.deform(f));
+    }
+  }
+};
+const FaceScene& face_scene() {
+  static FaceScene s;
+  return s;
+}
+
+void BM_FaceBaselinePerTriangle(benchmark::State& state) {
+  const FaceScene& s = face_scene();
+  cv::Mat out;
+  int64_t n = 0;
+  for (auto _ : state) {
+    baseline_warp(s.photo, s.rest, s.deformed[size_t(n % kFrames)], s.tris, false, out);
+    ++n;
+  }
+  set_fps(state, n);
+}
+BENCHMARK(BM_FaceBaselinePerTriangle)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Deformation (FAPs to vertices, thin-plate spline) + warp + eyes + mouth, per frame.
+void BM_FaceDeformComposite(benchmark::State& state) {
+  const FaceScene& s = face_scene();
+  feri::render::Deformer def(s.model);
+  feri::render::Compositor comp(s.model, s.photo, int(state.range(0)));
+  std::vector<cv::Point2f> pts;
+  cv::Mat out;
+  int64_t n = 0;
+  for (auto _ : state) {
+    const fap::Frame& f = s.frames[size_t(n % kFrames)];
+    def.deform(f, pts);
+    comp.render(pts, f, out);
+    ++n;
+  }
+  set_fps(state, n);
+}
+BENCHMARK(BM_FaceDeformComposite)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The render loop of `feri render` on the fitted face, into H.264 at the same preset as BM_EncodeOnly.
+void BM_FaceRenderAndEncode(benchmark::State& state) {
+  const FaceScene& s = face_scene();
+  feri::render::Deformer def(s.model);
+  feri::render::Compositor comp(s.model, s.photo);
+  std::vector<cv::Point2f> pts;
+  cv::Mat frame;
+  const std::string path = temp_mp4();
+  int64_t n = 0;
+  for (auto _ : state) {
+    feri::render::VideoOptions o;
+    o.preset = kPreset;
+    o.rate = {25, 1};
+    auto v = feri::render::open_video(path, s.photo.size(), o);
+    for (int i = 0; i < kEncodeFrames; ++i) {
+      const fap::Frame& f = s.frames[size_t(i % kFrames)];
+      def.deform(f, pts);
+      comp.render(pts, f, frame);
+      v->write(frame);
+    }
+    v->finish();
+    n += kEncodeFrames;
+  }
+  std::filesystem::remove(path);
+  set_fps(state, n);
+}
+BENCHMARK(BM_FaceRenderAndEncode)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
+
 // Console output as usual, plus the fps of every run kept for the summary.
 class Reporter : public benchmark::ConsoleReporter {
  public:
@@ -208,6 +307,16 @@ int main(int argc, char** argv) {
   if (enc > 0)
     std::printf("  x264 (%s) encode only: %.0f, warp + encode: %.0f = %.0f%% of encode only\n", kPreset, enc, e2e,
                 100 * e2e / enc);
+  const double fbase = get("BM_FaceBaselinePerTriangle"), fcomp = get("BM_FaceDeformComposite/threads:2"),
+               fcomp1 = get("BM_FaceDeformComposite/threads:1"), fe2e = get("BM_FaceRenderAndEncode");
+  if (fbase > 0) {
+    std::printf("fitted default face (%zu triangles):\n", face_scene().tris.size());
+    std::printf("  baseline per-triangle warpAffine+mask: %8.0f\n", fbase);
+    std::printf("  deform + composite, 2 threads:         %8.0f  = %.1fx baseline (1 thread: %.0f)\n", fcomp,
+                fcomp / fbase, fcomp1);
+  }
+  if (enc > 0 && fe2e > 0)
+    std::printf("  deform + composite + x264 (%s): %.0f = %.0f%% of encode only\n", kPreset, fe2e, 100 * fe2e / enc);
   benchmark::Shutdown();
   return 0;
 }

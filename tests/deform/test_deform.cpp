@@ -81,7 +81,8 @@ TEST(Deform, DirectionsFollowTheTable) {
 
 TEST(Deform, BorderNeverMovesAndPassiveVerticesFollowSmoothly) {
   Deformer d(face());
-  auto out = d.deform(frame_with({{3, 600}, {12, 200}, {13, 200}, {31, 200}, {49, 20000}, {50, 10000}}));
+  // Inner and outer lip corners together, as real files send them.
+  auto out = d.deform(frame_with({{3, 600}, {12, 200}, {13, 200}, {59, 200}, {60, 200}, {31, 200}, {49, 20000}, {50, 10000}}));
   const Mesh& mesh = face().mesh;
   double max_passive = 0;
   for (size_t i = 0; i < out.size(); ++i) {
