@@ -7,6 +7,7 @@
 #include <condition_variable>
 #include <deque>
 #include <exception>
+#include <future>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <numbers>
@@ -346,89 +347,88 @@ struct Tracker::Impl {
     return false;
   }
 
-  TrackedFrame step(const cv::Mat& bgr) {
-    TrackedFrame out;
+  // Phase 1 of a frame: the flow of the landmarks and curve points from the previous frame.
+  struct Flow {
+    std::vector<cv::Mat> pyr;
+    std::vector<cv::Point2f> flow;  // landmarks (failed points moved with the rigid similarity)
+    std::vector<cv::Point2f> dense;  // curve points
+    std::vector<uchar> dense_ok;
+    cv::Rect box;
+    bool lost = false;
+  };
+
+  Flow flow_to(const std::vector<cv::Mat>& from_pyr, const std::vector<cv::Point2f>& from_lm,
+               const std::vector<cv::Point2f>& from_dense, const cv::Mat& bgr) const {
+    Flow r;
     cv::Mat grey;
     cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
-    std::vector<cv::Mat> pyr;
-    cv::buildOpticalFlowPyramid(grey, pyr, kWin, kLevels);
+    cv::buildOpticalFlowPyramid(grey, r.pyr, kWin, kLevels);
+    if (!tracking) return r;
     const cv::Rect image(0, 0, bgr.cols, bgr.rows);
-    const size_t nl = lm.size();
+    const size_t nl = from_lm.size();
+    std::vector<cv::Point2f> pts = from_lm, next;
+    pts.insert(pts.end(), from_dense.begin(), from_dense.end());
+    std::vector<uchar> status;
+    std::vector<float> err;
+    cv::calcOpticalFlowPyrLK(from_pyr, r.pyr, pts, next, status, err, kWin, kLevels,
+                             cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03));
+    std::vector<int> good;
+    int good_lm = 0;
+    for (size_t i = 0; i < next.size(); ++i) status[i] = status[i] && image.contains(cv::Point(next[i]));
+    for (size_t i = 0; i < nl; ++i) {
+      good_lm += status[i];
+      if (status[i] && std::find(std::begin(kRigid), std::end(kRigid), int(i)) != std::end(kRigid)) good.push_back(int(i));
+    }
+    r.lost = good_lm < int(nl) / 2 || good.size() < 4;
+    r.flow.assign(next.begin(), next.begin() + long(nl));
+    r.dense.assign(next.begin() + long(nl), next.end());
+    r.dense_ok.assign(status.begin() + long(nl), status.end());
+    if (!r.lost) {
+      const Similarity s = fit_similarity(from_lm, r.flow, good);
+      for (size_t i = 0; i < nl; ++i)
+        if (!status[i]) r.flow[i] = s(from_lm[i]);
+      const double ratio = inter_ocular(r.flow) / std::max(1e-6, inter_ocular(from_lm));
+      r.lost = ratio < 0.7 || ratio > 1.4;
+    }
+    if (!r.lost) {
+      r.box = box_from(r.flow);
+      if ((r.box & image).area() < r.box.area() / 2) r.lost = true;
+    }
+    return r;
+  }
 
-    if (tracking) {
-      std::vector<cv::Point2f> pts = lm, next;
-      pts.insert(pts.end(), dense.begin(), dense.end());
-      std::vector<uchar> status;
-      std::vector<float> err;
-      cv::calcOpticalFlowPyrLK(prev_pyr, pyr, pts, next, status, err, kWin, kLevels,
-                               cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03));
-      std::vector<int> good;
-      int good_lm = 0;
-      for (size_t i = 0; i < nl; ++i) {
-        const bool ok = status[i] && image.contains(cv::Point(next[i]));
-        status[i] = ok;
-        good_lm += ok;
-        if (ok && std::find(std::begin(kRigid), std::end(kRigid), int(i)) != std::end(kRigid)) good.push_back(int(i));
-      }
-      bool lost = good_lm < int(nl) / 2 || good.size() < 4;
-      std::vector<cv::Point2f> flow(next.begin(), next.begin() + long(nl));
-      if (!lost) {
-        const Similarity s = fit_similarity(lm, flow, good);
-        for (size_t i = 0; i < nl; ++i)
-          if (!status[i]) flow[i] = s(lm[i]);
-        const double ratio = inter_ocular(flow) / std::max(1e-6, inter_ocular(lm));
-        lost = ratio < 0.7 || ratio > 1.4;
-      }
-      std::vector<cv::Point2f> fused = flow;
-      cv::Rect box;
-      if (!lost) {
-        box = box_from(flow);
-        if ((box & image).area() < box.area() / 2) lost = true;
-      }
-      if (!lost && ++since_predict >= opt.landmark_interval) {
-        since_predict = 0;
-        ++predictions;
-        const std::vector<cv::Point2f> d = det.landmarks(bgr, box);
+  // Phase 3: fuse the flow with dlib's landmarks `d` (empty: flow only), correct the curve
+  // points' drift, commit the state and produce the frame's result.
+  TrackedFrame finish(Flow& f, const std::vector<cv::Point2f>& d, const cv::Mat& bgr, bool lost) {
+    TrackedFrame out;
+    if (tracking && !lost) {
+      std::vector<cv::Point2f> fused = f.flow;
+      if (!d.empty()) {
         const double iod = std::max(1e-3, inter_ocular(d));
-        for (size_t i = 0; i < nl; ++i) {
-          const double e = norm(flow[i] - d[i]) / iod;
+        for (size_t i = 0; i < fused.size(); ++i) {
+          const double e = norm(f.flow[i] - d[i]) / iod;
           const float w = float(opt.flow_weight * std::max(0.0, 1.0 - e / 0.1));
-          fused[i] = flow[i] * w + d[i] * (1 - w);
+          fused[i] = f.flow[i] * w + d[i] * (1 - w);
         }
       }
-      if (!lost && verify_frames > 0 && ++since_verify >= verify_frames) {
-        since_verify = 0;
-        if (!verify(bgr, box)) lost = true;
-      }
-      if (lost) {
-        out.detected = true;
-        if (!detect_and_init(bgr)) {
-          prev_pyr = std::move(pyr);
-          ++frame;
-          return out;
+      // Drift correction: flow points pulled towards the curves of the fused landmarks.
+      const EdgeCurves c = edge_curves(fused);
+      const float a = float(opt.curve_correction);
+      size_t k = 0;
+      for (const auto& v : c)
+        for (cv::Point2f q : v) {
+          dense[k] = f.dense_ok[k] ? f.dense[k] * (1 - a) + q * a : q;
+          ++k;
         }
-      } else {
-        // Drift correction: flow points pulled towards the curves of the fused landmarks.
-        const EdgeCurves c = edge_curves(fused);
-        const float a = float(opt.curve_correction);
-        size_t k = nl;
-        for (const auto& v : c)
-          for (cv::Point2f q : v) {
-            const bool ok = status[k] && image.contains(cv::Point(next[k]));
-            dense[k - nl] = ok ? next[k] * (1 - a) + q * a : q;
-            ++k;
-          }
-        lm = std::move(fused);
-      }
+      lm = std::move(fused);
     } else {
       out.detected = true;
       if (!detect_and_init(bgr)) {
-        prev_pyr = std::move(pyr);
+        prev_pyr = std::move(f.pyr);
         ++frame;
         return out;
       }
     }
-
     out.found = true;
     out.landmarks.resize(lm.size());
     for (size_t i = 0; i < lm.size(); ++i) {
@@ -445,8 +445,67 @@ struct Tracker::Impl {
       k += size_t(kSamples[c]);
     }
     out.pose = pose_from(out.landmarks, bgr.size(), &rvec, &tvec, true);
-    prev_pyr = std::move(pyr);
+    prev_pyr = std::move(f.pyr);
     ++frame;
+    return out;
+  }
+
+  TrackedFrame step(const cv::Mat& bgr) {
+    Flow f = flow_to(prev_pyr, lm, dense, bgr);
+    bool lost = f.lost;
+    std::vector<cv::Point2f> d;
+    if (tracking && !lost && ++since_predict >= opt.landmark_interval) {
+      since_predict = 0;
+      ++predictions;
+      d = det.landmarks(bgr, f.box);
+    }
+    if (tracking && !lost && verify_frames > 0 && ++since_verify >= verify_frames) {
+      since_verify = 0;
+      if (!verify(bgr, f.box)) lost = true;
+    }
+    return finish(f, d, bgr, lost);
+  }
+
+  // Several consecutive frames at once: the flow chain runs through them first, then dlib's
+  // shape predictor runs on all of them in parallel (the tracker's main cost), then each is
+  // fused in order, the drift correction of one carried into the flow of the next. Falls
+  // back to step() per frame around detections and verifications.
+  std::vector<TrackedFrame> step_batch(std::span<const cv::Mat> frames) {
+    std::vector<TrackedFrame> out;
+    const size_t n = frames.size();
+    bool sequential = !tracking || n < 2 || opt.landmark_interval != 1 ||
+                      (verify_frames > 0 && since_verify + int64_t(n) >= verify_frames);
+    std::vector<Flow> fl;
+    if (!sequential) {
+      fl.reserve(n);
+      for (size_t k = 0; k < n && !sequential; ++k) {
+        fl.push_back(k == 0 ? flow_to(prev_pyr, lm, dense, frames[0])
+                            : flow_to(fl[k - 1].pyr, fl[k - 1].flow, fl[k - 1].dense, frames[k]));
+        sequential = fl.back().lost;
+      }
+    }
+    if (sequential) {
+      for (const cv::Mat& m : frames) out.push_back(step(m));
+      return out;
+    }
+    std::vector<std::vector<cv::Point2f>> orig(n), d(n);
+    for (size_t k = 0; k < n; ++k) orig[k] = fl[k].flow;
+    {
+      std::vector<std::future<std::vector<cv::Point2f>>> jobs;
+      for (size_t k = 1; k < n; ++k)
+        jobs.push_back(std::async(std::launch::async, [&, k] { return det.landmarks(frames[k], fl[k].box); }));
+      d[0] = det.landmarks(frames[0], fl[0].box);
+      for (size_t k = 1; k < n; ++k) d[k] = jobs[k - 1].get();
+    }
+    predictions += int64_t(n);
+    since_verify += int64_t(n);
+    for (size_t k = 0; k < n; ++k) {
+      if (k > 0) {
+        // The previous frame's fusion moved its landmarks: move this frame's flow alike.
+        for (size_t i = 0; i < lm.size(); ++i) fl[k].flow[i] += lm[i] - orig[k - 1][i];
+      }
+      out.push_back(finish(fl[k], d[k], frames[k], false));
+    }
     return out;
   }
 };
@@ -456,6 +515,7 @@ Tracker::Tracker(const render::LandmarkDetector& detector, fap::Rational rate, T
 Tracker::~Tracker() = default;
 Tracker::Tracker(Tracker&&) noexcept = default;
 TrackedFrame Tracker::step(const cv::Mat& bgr) { return impl_->step(bgr); }
+std::vector<TrackedFrame> Tracker::step(std::span<const cv::Mat> frames) { return impl_->step_batch(frames); }
 int64_t Tracker::detections() const { return impl_->detections; }
 int64_t Tracker::predictions() const { return impl_->predictions; }
 
@@ -530,14 +590,21 @@ Track track_video(const std::string& path, const render::LandmarkDetector& detec
 
   Tracker tracker(detector, track.rate, options);
   const int64_t limit = options.max_frames;
+  const size_t batch = size_t(std::max(1, options.batch));
   auto run = [&](auto&& next_frame) {
-    cv::Mat bgr;
-    while ((limit < 0 || int64_t(track.frames.size()) < limit) && next_frame(bgr)) {
-      TrackedFrame f = tracker.step(bgr);
-      track.lost += !f.found;
-      if (options.on_frame) options.on_frame(int64_t(track.frames.size()), bgr, f);
-      track.frames.push_back(std::move(f));
-      if (options.progress) options.progress(int64_t(track.frames.size()), total);
+    std::vector<cv::Mat> frames(batch);
+    for (;;) {
+      size_t n = 0;
+      while (n < batch && (limit < 0 || int64_t(track.frames.size() + n) < limit) && next_frame(frames[n])) ++n;
+      if (n == 0) break;
+      std::vector<TrackedFrame> res = tracker.step(std::span<const cv::Mat>(frames.data(), n));
+      for (size_t k = 0; k < n; ++k) {
+        track.lost += !res[k].found;
+        if (options.on_frame) options.on_frame(int64_t(track.frames.size()), frames[k], res[k]);
+        track.frames.push_back(std::move(res[k]));
+        if (options.progress) options.progress(int64_t(track.frames.size()), total);
+      }
+      if (n < batch) break;
     }
   };
   try {

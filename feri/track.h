@@ -93,6 +93,9 @@ HeadPose estimate_pose(std::span<const cv::Point2f> landmarks, cv::Size image);
 
 struct TrackOptions {
   int landmark_interval = 1;  // run the shape predictor every N frames, Lucas-Kanade in between
+  // Frames tracked together (Tracker::step on a span): their shape predictions run in
+  // parallel threads; the flow chain and the fusion stay sequential. 1: strictly per frame.
+  int batch = 2;
   double verify_seconds = 1;  // verify the tracked face with a local detection this often (0: never)
   bool smooth = true;         // one-euro filter on the landmarks
   // In inter-ocular distances per second (the landmarks are filtered in IOD units).
@@ -127,6 +130,8 @@ class Tracker {
   ~Tracker();
   Tracker(Tracker&&) noexcept;
   TrackedFrame step(const cv::Mat& bgr);
+  // Consecutive frames at once (see TrackOptions::batch); one result per frame, in order.
+  std::vector<TrackedFrame> step(std::span<const cv::Mat> frames);
   int64_t detections() const;  // full-frame detector runs
   int64_t predictions() const; // shape predictor runs
 

@@ -49,7 +49,23 @@ void BM_DecodeOnly(benchmark::State& state) {
 }
 BENCHMARK(BM_DecodeOnly)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
 
-// Arguments: landmark interval (shape predictor every N frames), threaded decoding (0/1).
+// dlib's 68-landmark shape predictor alone on one franck frame (the tracker's main cost).
+void BM_ShapePredictor(benchmark::State& state) {
+  if (!have_data(state)) return;
+  feri::render::VideoReader r(feri::data::find(feri::data::Item::FranckVideo)->string());
+  cv::Mat bgr;
+  r.read(bgr);
+  const auto faces = detector()->detect(bgr);
+  if (faces.empty()) {
+    state.SkipWithError("no face in franck.mp4's first frame");
+    return;
+  }
+  for (auto _ : state) benchmark::DoNotOptimize(detector()->landmarks(bgr, faces[0].box));
+}
+BENCHMARK(BM_ShapePredictor)->Unit(benchmark::kMicrosecond);
+
+// Arguments: landmark interval (shape predictor every N frames), threaded decoding (0/1),
+// batch (frames whose shape predictions run in parallel).
 void BM_Track(benchmark::State& state) {
   if (!have_data(state)) return;
   const std::string path = feri::data::find(feri::data::Item::FranckVideo)->string();
@@ -57,6 +73,7 @@ void BM_Track(benchmark::State& state) {
   o.max_frames = frames_to_use();
   o.landmark_interval = int(state.range(0));
   o.threaded_decode = state.range(1) != 0;
+  o.batch = int(state.range(2));
   const auto* det = detector();
   int64_t frames = 0, lost = 0, predictions = 0, detections = 0;
   for (auto _ : state) {
@@ -70,11 +87,12 @@ void BM_Track(benchmark::State& state) {
   state.counters["predictions"] = double(predictions) / double(state.iterations());
 }
 BENCHMARK(BM_Track)
-    ->ArgNames({"interval", "threads"})
-    ->Args({1, 1})
-    ->Args({2, 1})
-    ->Args({3, 1})
-    ->Args({1, 0})
+    ->ArgNames({"interval", "decode_thread", "batch"})
+    ->Args({1, 1, 2})
+    ->Args({1, 1, 1})
+    ->Args({1, 0, 1})
+    ->Args({2, 1, 1})
+    ->Args({3, 1, 1})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->Iterations(2);
