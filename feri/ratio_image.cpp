@@ -1,0 +1,94 @@
+#include "feri/ratio_image.h"
+
+#include <algorithm>
+#include <opencv2/imgproc.hpp>
+#include <stdexcept>
+
+namespace feri {
+
+cv::Matx23d canonical_transform(const FeatureCurves& ref, cv::Size size, int margin) {
+  if (ref[0].size() < 3) throw std::invalid_argument("canonical frame: the reference outline has fewer than 3 points");
+  const std::vector<cv::Point2f> poly = PolarSpline::fit(ref[0]).sample(256);
+  const cv::Rect2f b = cv::boundingRect(poly);
+  const double s = std::min((size.width - 2.0 * margin) / std::max(1.0f, b.width),
+                            (size.height - 2.0 * margin) / std::max(1.0f, b.height));
+  const double cx = b.x + b.width / 2.0, cy = b.y + b.height / 2.0;
+  return {s, 0, (size.width - 1) / 2.0 - s * cx, 0, s, (size.height - 1) / 2.0 - s * cy};
+}
+
+cv::Matx23d compose(const cv::Matx23d& b, const cv::Matx23d& a) {
+  cv::Matx33d A(a(0, 0), a(0, 1), a(0, 2), a(1, 0), a(1, 1), a(1, 2), 0, 0, 1);
+  cv::Matx33d B(b(0, 0), b(0, 1), b(0, 2), b(1, 0), b(1, 1), b(1, 2), 0, 0, 1);
+  cv::Matx33d c = B * A;
+  return {c(0, 0), c(0, 1), c(0, 2), c(1, 0), c(1, 1), c(1, 2)};
+}
+
+cv::Point2f apply(const cv::Matx23d& m, cv::Point2f p) {
+  return {float(m(0, 0) * p.x + m(0, 1) * p.y + m(0, 2)), float(m(1, 0) * p.x + m(1, 1) * p.y + m(1, 2))};
+}
+
+RatioExtractor::RatioExtractor(const cv::Mat& ref_bgr, const FeatureCurves& ref_curves, std::vector<cv::Point2f> ref_mesh,
+                               std::vector<render::Tri> tris, const RatioOptions& o)
+    : opt_(o), tris_(std::move(tris)) {
+  if (ref_bgr.empty() || ref_bgr.type() != CV_8UC3) throw std::invalid_argument("ratio images: the reference frame must be 8-bit BGR");
+  canon_ = canonical_transform(ref_curves, o.canonical);
+  mesh_c_.reserve(ref_mesh.size());
+  for (const cv::Point2f& p : ref_mesh) mesh_c_.push_back(apply(canon_, p));
+  MaskOptions mo;
+  mo.feature_margin = o.feature_margin;
+  masks_r_ = make_masks(transform_curves(ref_curves, canon_), o.canonical, mo);
+  canonical_luma(ref_bgr, canon_, luma_r_);
+}
+
+void RatioExtractor::canonical_luma(const cv::Mat& bgr, const cv::Matx23d& m, cv::Mat& out) const {
+  cv::Mat gray, f;
+  cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
+  gray.convertTo(f, CV_32F);
+  const double scale = std::sqrt(std::abs(m(0, 0) * m(1, 1) - m(0, 1) * m(1, 0)));
+  if (scale < 0.8) cv::GaussianBlur(f, f, {0, 0}, 0.45 / scale);  // anti-aliasing before shrinking
+  cv::warpAffine(f, out, cv::Mat(m), opt_.canonical, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+}
+
+void RatioExtractor::feri(const cv::Mat& bgr, const cv::Matx23d& to_ref, const FeatureCurves& curves, cv::Mat& R) const {
+  const cv::Matx23d m = compose(canon_, to_ref);
+  cv::Mat luma;
+  canonical_luma(bgr, m, luma);
+  MaskOptions mo;
+  mo.feature_margin = opt_.feature_margin;
+  const Masks me = make_masks(transform_curves(curves, m), opt_.canonical, mo);
+  R.create(opt_.canonical, CV_32F);
+  for (int y = 0; y < R.rows; ++y) {
+    const uchar* wr = masks_r_.W.ptr<uchar>(y);
+    const uchar* we = me.W.ptr<uchar>(y);
+    const float* yr = luma_r_.ptr<float>(y);
+    const float* ye = luma.ptr<float>(y);
+    float* r = R.ptr<float>(y);
+    for (int x = 0; x < R.cols; ++x) {
+      float v = 1.0f;
+      if (wr[x] && we[x] && yr[x] >= opt_.dark && ye[x] >= opt_.dark) v = std::clamp(ye[x] / yr[x], opt_.min_ratio, opt_.max_ratio);
+      r[x] = v;
+    }
+  }
+}
+
+void RatioExtractor::eri(const cv::Mat& bgr, const cv::Matx23d& to_ref, std::span<const cv::Point2f> mesh, cv::Mat& R) const {
+  if (mesh.size() != mesh_c_.size()) throw std::invalid_argument("ERI: the frame's mesh has a different vertex count");
+  const cv::Matx23d m = compose(canon_, to_ref);
+  // The frame's luminance in the canonical frame at 2x the canonical resolution's border
+  // (pose only), then warped triangle by triangle onto the canonical mesh.
+  cv::Mat luma;
+  canonical_luma(bgr, m, luma);
+  std::vector<cv::Point2f> mc;
+  mc.reserve(mesh.size());
+  for (const cv::Point2f& p : mesh) mc.push_back(apply(m, p));
+  R.create(opt_.canonical, CV_32F);
+  R.setTo(1.0f);
+  const cv::Mat& W = masks_r_.W;
+  for_each_mapped_pixel(mesh_c_, mc, tris_, cv::Rect({0, 0}, opt_.canonical), [&](int x, int y, float u, float v) {
+    if (!W.at<uchar>(y, x)) return;
+    const float yr = luma_r_.at<float>(y, x), ye = sample_bilinear(luma, u, v);
+    if (yr >= opt_.dark && ye >= opt_.dark) R.at<float>(y, x) = std::clamp(ye / yr, opt_.min_ratio, opt_.max_ratio);
+  });
+}
+
+}  // namespace feri

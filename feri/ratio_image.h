@@ -1,0 +1,141 @@
+// Ratio images of a performer's expressive frames to their neutral (reference) frame.
+//
+// Canonical frame: every ratio image is stored at a fixed canonical resolution
+// (kCanonicalSize, 128 x 160 pixels, x right, y down) in the reference frame's geometry: the
+// reference face outline's bounding box scaled uniformly (kCanonicalMargin pixels of margin)
+// and centred. The reference mesh mapped into it is the canonical mesh.
+//
+// FERI (flexible expression ratio image): the frame is stabilised to the reference pose by
+// a similarity (no per-triangle warp), its luminance Y_E is divided by the reference's Y_R
+// on W_E intersected with W_R (the wrinkle regions of both frames, from their own curves),
+// and R = 1 elsewhere. Dark pixels (either luminance below RatioOptions::dark) give 1, and
+// R is clamped to [min_ratio, max_ratio].
+// ERI (Liu, Shan and Zhang 2001, the rigid baseline): the frame is warped onto the reference
+// mesh triangle by triangle and divided by the reference on W_R.
+#pragma once
+
+#include <cmath>
+#include <opencv2/core.hpp>
+#include <span>
+#include <vector>
+
+#include "feri/masks.h"
+#include "render/warp.h"
+
+namespace feri {
+
+constexpr int kCanonicalWidth = 128, kCanonicalHeight = 160, kCanonicalMargin = 4;
+
+struct RatioOptions {
+  cv::Size canonical{kCanonicalWidth, kCanonicalHeight};
+  float dark = 10.0f;  // luminance (0..255) under which a pixel gives ratio 1
+  float min_ratio = 0.4f, max_ratio = 2.5f;
+  int feature_margin = 1;  // canonical pixels by which the feature regions S grow
+};
+
+// The similarity taking reference image pixels into the canonical image: the outline's
+// bounding box fitted into `size` with `margin` pixels, centred.
+cv::Matx23d canonical_transform(const FeatureCurves& reference_curves, cv::Size size, int margin = kCanonicalMargin);
+cv::Matx23d compose(const cv::Matx23d& second, const cv::Matx23d& first);  // second after first
+cv::Point2f apply(const cv::Matx23d& m, cv::Point2f p);
+
+// Calls fn(x, y, u, v) for every pixel centre (x, y) inside `clip` covered by a triangle
+// of the mesh at positions `dst`, with (u, v) the same point mapped by that triangle's
+// affine map onto the positions `src`. Spans are half-open on both axes (top-left rule),
+// so pixels on an edge shared by two triangles are visited once.
+template <class Fn>
+void for_each_mapped_pixel(std::span<const cv::Point2f> dst, std::span<const cv::Point2f> src,
+                           std::span<const render::Tri> tris, cv::Rect clip, Fn&& fn);
+
+// Bilinear sample of a CV_32F image, coordinates clamped to the image.
+inline float sample_bilinear(const cv::Mat& img, float u, float v) {
+  const float mu = float(img.cols - 1), mv = float(img.rows - 1);
+  u = u < 0 ? 0 : (u > mu ? mu : u);
+  v = v < 0 ? 0 : (v > mv ? mv : v);
+  int x0 = int(u), y0 = int(v);
+  if (x0 >= img.cols - 1) x0 = img.cols - 2;
+  if (y0 >= img.rows - 1) y0 = img.rows - 2;
+  if (x0 < 0) x0 = 0;
+  if (y0 < 0) y0 = 0;
+  const float fx = u - float(x0), fy = v - float(y0);
+  const float* r0 = img.ptr<float>(y0);
+  const float* r1 = img.ptr<float>(std::min(y0 + 1, img.rows - 1));
+  const int x1 = std::min(x0 + 1, img.cols - 1);
+  const float a = r0[x0] + fx * (r0[x1] - r0[x0]);
+  const float b = r1[x0] + fx * (r1[x1] - r1[x0]);
+  return a + fy * (b - a);
+}
+
+class RatioExtractor {
+ public:
+  // The reference (neutral) frame: its BGR image, its seven curves and its mesh vertices
+  // (image pixels) with the template's triangles.
+  RatioExtractor(const cv::Mat& reference_bgr, const FeatureCurves& reference_curves,
+                 std::vector<cv::Point2f> reference_mesh, std::vector<render::Tri> triangles,
+                 const RatioOptions& options = {});
+
+  // FERI of a frame. to_reference maps the frame's pixels into the reference pose; curves
+  // are the frame's own (frame pixels). R: CV_32F of the canonical size.
+  void feri(const cv::Mat& bgr, const cv::Matx23d& to_reference, const FeatureCurves& curves, cv::Mat& R) const;
+  // ERI of a frame: mesh is the frame's mesh (frame pixels, template topology).
+  void eri(const cv::Mat& bgr, const cv::Matx23d& to_reference, std::span<const cv::Point2f> mesh, cv::Mat& R) const;
+
+  const RatioOptions& options() const { return opt_; }
+  const cv::Matx23d& to_canonical() const { return canon_; }        // reference pixels -> canonical
+  const std::vector<cv::Point2f>& canonical_mesh() const { return mesh_c_; }
+  const std::vector<render::Tri>& triangles() const { return tris_; }
+  const Masks& reference_masks() const { return masks_r_; }         // canonical
+  const cv::Mat& reference_luma() const { return luma_r_; }         // canonical, CV_32F 0..255
+
+ private:
+  void canonical_luma(const cv::Mat& bgr, const cv::Matx23d& frame_to_canonical, cv::Mat& out) const;
+  RatioOptions opt_;
+  cv::Matx23d canon_;
+  std::vector<cv::Point2f> mesh_c_;
+  std::vector<render::Tri> tris_;
+  Masks masks_r_;
+  cv::Mat luma_r_;
+};
+
+// ---------------------------------------------------------------------------------------
+
+template <class Fn>
+void for_each_mapped_pixel(std::span<const cv::Point2f> dst, std::span<const cv::Point2f> src,
+                           std::span<const render::Tri> tris, cv::Rect clip, Fn&& fn) {
+  for (const render::Tri& t : tris) {
+    const cv::Point2f p[3] = {dst[size_t(t[0])], dst[size_t(t[1])], dst[size_t(t[2])]};
+    const cv::Point2f s[3] = {src[size_t(t[0])], src[size_t(t[1])], src[size_t(t[2])]};
+    const double d00 = p[1].x - p[0].x, d01 = p[2].x - p[0].x, d10 = p[1].y - p[0].y, d11 = p[2].y - p[0].y;
+    const double det = d00 * d11 - d01 * d10;
+    if (std::abs(det) < 1e-9) continue;
+    const double i00 = d11 / det, i01 = -d01 / det, i10 = -d10 / det, i11 = d00 / det;
+    const double s00 = s[1].x - s[0].x, s01 = s[2].x - s[0].x, s10 = s[1].y - s[0].y, s11 = s[2].y - s[0].y;
+    // src = A (dst - p0) + s0
+    const double a00 = s00 * i00 + s01 * i10, a01 = s00 * i01 + s01 * i11;
+    const double a10 = s10 * i00 + s11 * i10, a11 = s10 * i01 + s11 * i11;
+    const float ymin = std::min({p[0].y, p[1].y, p[2].y}), ymax = std::max({p[0].y, p[1].y, p[2].y});
+    const int y0 = std::max(clip.y, int(std::ceil(ymin))), y1 = std::min(clip.y + clip.height, int(std::ceil(ymax)));
+    for (int y = y0; y < y1; ++y) {
+      const float fy = float(y);
+      float xs[2];
+      int n = 0;
+      for (int e = 0; e < 3 && n < 2; ++e) {
+        cv::Point2f a = p[e], b = p[(e + 1) % 3];
+        if (a.y == b.y) continue;
+        if (a.y > b.y || (a.y == b.y && a.x > b.x)) std::swap(a, b);
+        if (fy < a.y || fy >= b.y) continue;
+        xs[n++] = a.x + (fy - a.y) * (b.x - a.x) / (b.y - a.y);
+      }
+      if (n < 2) continue;
+      if (xs[0] > xs[1]) std::swap(xs[0], xs[1]);
+      const int x0 = std::max(clip.x, int(std::ceil(xs[0]))), x1 = std::min(clip.x + clip.width, int(std::ceil(xs[1])));
+      if (x0 >= x1) continue;
+      const double dx0 = x0 - p[0].x, dy = y - p[0].y;
+      float u = float(a00 * dx0 + a01 * dy + s[0].x), v = float(a10 * dx0 + a11 * dy + s[0].y);
+      const float du = float(a00), dv = float(a10);
+      for (int x = x0; x < x1; ++x, u += du, v += dv) fn(x, y, u, v);
+    }
+  }
+}
+
+}  // namespace feri

@@ -1,0 +1,47 @@
+// The wrinkling mechanism in the render path: per frame, predict the Eigen FERI
+// coefficients from the frame's FAPs, rebuild R on the model's canonical mesh, smooth it
+// with a Gaussian, map it piecewise-affinely from the canonical mesh onto the target face's
+// deformed mesh (the same template topology) and multiply it onto the rendered frame inside
+// the target's wrinkle region W (from the deformed mesh's seven curves).
+#pragma once
+
+#include <memory>
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "feri/wrinkle_model.h"
+#include "render/composite.h"
+#include "render/face_model.h"
+
+namespace feri {
+
+struct WrinkleOptions {
+  double sigma = 1.0;     // Gaussian smoothing of R, canonical pixels (0: none)
+  float strength = 1.0f;  // R^strength (1: as learnt)
+};
+
+class WrinkleLayer {
+ public:
+  // model is shared between faces (transfer: one model, several targets in sync).
+  WrinkleLayer(std::shared_ptr<const WrinkleModel> model, const render::FaceModel& target, const WrinkleOptions& options = {});
+
+  // Multiplies the wrinkles for frame f (resolved, FAP 1/2 expanded) into bgr (CV_8UC3).
+  void apply(cv::Mat& bgr, const std::vector<cv::Point2f>& deformed, const fap::Frame& f);
+  // The smoothed canonical ratio image of the last apply() (CV_32F).
+  const cv::Mat& last_ratio() const { return r_; }
+  render::Layer layer();  // a Layer for render::Compositor::add_layer (shares this object's state)
+
+ private:
+  std::shared_ptr<const WrinkleModel> model_;
+  const render::Mesh* mesh_;
+  WrinkleOptions opt_;
+  std::vector<render::Tri> tris_;  // triangles of the model that carry wrinkles
+  std::vector<float> coef_, scratch_;
+  cv::Mat r_, w_;
+};
+
+// Convenience: a layer owning its WrinkleLayer.
+render::Layer make_wrinkle_layer(std::shared_ptr<const WrinkleModel> model, const render::FaceModel& target,
+                                 const WrinkleOptions& options = {});
+
+}  // namespace feri

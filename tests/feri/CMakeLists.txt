@@ -1,0 +1,4 @@
+# The wrinkle model (issue 6): polar splines, masks, ratio images, PCA, SVR, model file,
+# the render layer, and the synthetic performer with known truth (needs grace_hopper.jpg and
+# dlib's model; skips with a message when they are absent).
+feri_test(test_feri SOURCES test_feri.cpp LIBS feri_model)
