@@ -59,3 +59,27 @@ TEST(Rate, FormatRateRoundTrips) {
   for (const char* s : {"25", "29.97", "23.976", "59.94", "12.5", "0.125", "10", "47.952"})
     EXPECT_EQ(fap::format_rate(fap::parse_rate(s)), s);
 }
+
+// Found by fuzz_fap_reader (tests/fuzz/crashes): what parse_rate accepts, format_rate must
+// write back exactly, or the canonical writer changes the stream's rate.
+TEST(Rate, EveryAcceptedRateRoundTrips) {
+  for (const char* s : {"2.5255211324", "123456789.5", "1.000000001", "999999999"}) {
+    fap::Rational r;
+    try {
+      r = fap::parse_rate(s);
+    } catch (const std::invalid_argument&) {
+      continue;  // refusing is fine too
+    }
+    EXPECT_EQ(fap::parse_rate(fap::format_rate(r)), r) << s << " -> " << fap::format_rate(r);
+  }
+}
+
+// Ten integer digits and ten decimals overflow int64 in the exact computation: refuse or
+// compute right, never a wrong rate.
+TEST(Rate, ManyDigitsDoNotOverflow) {
+  try {
+    fap::Rational r = fap::parse_rate("9999999999.9999999999");
+    EXPECT_NEAR(r.value(), 1e10, 1.0) << r.num << "/" << r.den;
+  } catch (const std::invalid_argument&) {
+  }
+}
