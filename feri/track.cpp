@@ -128,9 +128,11 @@ HeadPose pose_from(std::span<const cv::Point2f> lm, cv::Size image, cv::Mat* rve
   }
   const double f = image.width;
   const cv::Matx33d K(f, 0, image.width / 2.0, 0, f, image.height / 2.0, 0, 0, 1);
+  // SQPnP finds the global minimum of the reprojection error from scratch every frame (an
+  // iterative solver chained from the previous pose can run away into a flipped pose).
   cv::Mat r, t;
-  if (guess && rvec && !rvec->empty()) r = rvec->clone(), t = tvec->clone();
-  if (!cv::solvePnP(obj, img, K, cv::noArray(), r, t, guess && !r.empty(), cv::SOLVEPNP_ITERATIVE)) return p;
+  (void)guess;
+  if (!cv::solvePnP(obj, img, K, cv::noArray(), r, t, false, cv::SOLVEPNP_SQPNP)) return p;
   cv::Matx33d R;
   cv::Rodrigues(r, R);
   // The face's forward direction (towards the camera: -z in the model) in camera coordinates.
@@ -279,8 +281,11 @@ struct Tracker::Impl {
   std::vector<cv::Mat> prev_pyr;
   std::vector<cv::Point2f> lm;     // fused landmarks (unsmoothed): the flow's starting points
   std::vector<cv::Point2f> dense;  // curve points, all curves concatenated
-  cv::Point2f box_off;             // detector box centre relative to the eyes, eye frame, IOD units
-  float box_size = 0;              // box side in IODs
+  // The shape predictor's box: set by a detection, then moved with the image motion of the
+  // rigid landmarks (never derived from the predictor's own output, which would feed back
+  // into its next input and drift); re-anchored by each verification's detection.
+  cv::Point2f box_c;
+  float box_s = 0;
   double iod_ref = 1;              // filter units
   std::vector<OneEuroFilter> filters;
   int64_t frame = 0, since_verify = 0, since_predict = 0;
@@ -293,24 +298,17 @@ struct Tracker::Impl {
     filters.assign(2 * render::kNumLandmarks, OneEuroFilter(opt.smoothing));
   }
 
-  cv::Rect box_from(std::span<const cv::Point2f> l) const {
-    const cv::Point2f er = eye_right(l), el = eye_left(l);
-    const float iod = float(norm(el - er));
-    const cv::Point2f e = (el - er) * (1.0f / iod), u(e.y, -e.x);
-    const cv::Point2f c = (er + el) * 0.5f + (e * box_off.x + u * box_off.y) * iod;
-    const float s = box_size * iod;
-    return {int(std::lround(c.x - s / 2)), int(std::lround(c.y - s / 2)), int(std::lround(s)), int(std::lround(s))};
+  static cv::Rect square(cv::Point2f c, float side) {
+    return {int(std::lround(c.x - side / 2)), int(std::lround(c.y - side / 2)), int(std::lround(side)), int(std::lround(side))};
+  }
+  void anchor(const cv::Rect& box) {
+    box_c = {float(box.x + box.width / 2.0), float(box.y + box.height / 2.0)};
+    box_s = float(std::sqrt(double(box.area())));
   }
 
   void init(const cv::Rect& box, const std::vector<cv::Point2f>& l) {
-    const cv::Point2f er = eye_right(l), el = eye_left(l);
-    const float iod = float(std::max(1e-3, norm(el - er)));
-    const cv::Point2f e = (el - er) * (1.0f / iod), u(e.y, -e.x);
-    const cv::Point2f d = (cv::Point2f(float(box.x + box.width / 2.0), float(box.y + box.height / 2.0)) - (er + el) * 0.5f) *
-                          (1.0f / iod);
-    box_off = {d.dot(e), d.dot(u)};
-    box_size = float(std::sqrt(double(box.area()))) / iod;
-    iod_ref = iod;
+    anchor(box);
+    iod_ref = std::max(1e-3, inter_ocular(l));
     lm = l;
     const EdgeCurves c = edge_curves(l);
     dense.clear();
@@ -333,18 +331,19 @@ struct Tracker::Impl {
     return true;
   }
 
-  // A detection in a window around the tracked face: is the face still there?
-  bool verify(const cv::Mat& bgr, const cv::Rect& box) {
+  // A detection in a window around the tracked face: is the face still there? Returns the
+  // detector's box for it, or an empty rectangle.
+  cv::Rect verify(const cv::Mat& bgr, const cv::Rect& box) {
     const int grow = box.width * 2 / 5;
     cv::Rect roi(box.x - grow, box.y - grow, box.width + 2 * grow, box.height + 2 * grow);
     roi &= cv::Rect(0, 0, bgr.cols, bgr.rows);
-    if (roi.width < 40 || roi.height < 40) return false;
+    if (roi.width < 40 || roi.height < 40) return {};
     for (const render::DetectedFace& f : det.detect(bgr(roi))) {
       const cv::Rect b(f.box.x + roi.x, f.box.y + roi.y, f.box.width, f.box.height);
       const double inter = (b & box).area();
-      if (inter > 0.3 * std::min(b.area(), box.area())) return true;
+      if (inter > 0.3 * std::min(b.area(), box.area())) return b;
     }
-    return false;
+    return {};
   }
 
   // Phase 1 of a frame: the flow of the landmarks and curve points from the previous frame.
@@ -354,11 +353,14 @@ struct Tracker::Impl {
     std::vector<cv::Point2f> dense;  // curve points
     std::vector<uchar> dense_ok;
     cv::Rect box;
+    cv::Point2f box_c;
+    float box_s = 0;
     bool lost = false;
   };
 
   Flow flow_to(const std::vector<cv::Mat>& from_pyr, const std::vector<cv::Point2f>& from_lm,
-               const std::vector<cv::Point2f>& from_dense, const cv::Mat& bgr) const {
+               const std::vector<cv::Point2f>& from_dense, cv::Point2f from_box_c, float from_box_s,
+               const cv::Mat& bgr) const {
     Flow r;
     cv::Mat grey;
     cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
@@ -387,11 +389,13 @@ struct Tracker::Impl {
       const Similarity s = fit_similarity(from_lm, r.flow, good);
       for (size_t i = 0; i < nl; ++i)
         if (!status[i]) r.flow[i] = s(from_lm[i]);
+      r.box_c = s(from_box_c);
+      r.box_s = float(from_box_s * s.scale());
       const double ratio = inter_ocular(r.flow) / std::max(1e-6, inter_ocular(from_lm));
       r.lost = ratio < 0.7 || ratio > 1.4;
     }
     if (!r.lost) {
-      r.box = box_from(r.flow);
+      r.box = square(r.box_c, r.box_s);
       if ((r.box & image).area() < r.box.area() / 2) r.lost = true;
     }
     return r;
@@ -421,6 +425,7 @@ struct Tracker::Impl {
           ++k;
         }
       lm = std::move(fused);
+      box_c = f.box_c, box_s = f.box_s;
     } else {
       out.detected = true;
       if (!detect_and_init(bgr)) {
@@ -451,7 +456,7 @@ struct Tracker::Impl {
   }
 
   TrackedFrame step(const cv::Mat& bgr) {
-    Flow f = flow_to(prev_pyr, lm, dense, bgr);
+    Flow f = flow_to(prev_pyr, lm, dense, box_c, box_s, bgr);
     bool lost = f.lost;
     std::vector<cv::Point2f> d;
     if (tracking && !lost && ++since_predict >= opt.landmark_interval) {
@@ -461,7 +466,13 @@ struct Tracker::Impl {
     }
     if (tracking && !lost && verify_frames > 0 && ++since_verify >= verify_frames) {
       since_verify = 0;
-      if (!verify(bgr, f.box)) lost = true;
+      const cv::Rect b = verify(bgr, f.box);
+      if (b.empty()) {
+        lost = true;
+      } else {
+        f.box_c = {float(b.x + b.width / 2.0), float(b.y + b.height / 2.0)};
+        f.box_s = float(std::sqrt(double(b.area())));
+      }
     }
     return finish(f, d, bgr, lost);
   }
@@ -479,8 +490,9 @@ struct Tracker::Impl {
     if (!sequential) {
       fl.reserve(n);
       for (size_t k = 0; k < n && !sequential; ++k) {
-        fl.push_back(k == 0 ? flow_to(prev_pyr, lm, dense, frames[0])
-                            : flow_to(fl[k - 1].pyr, fl[k - 1].flow, fl[k - 1].dense, frames[k]));
+        fl.push_back(k == 0 ? flow_to(prev_pyr, lm, dense, box_c, box_s, frames[0])
+                            : flow_to(fl[k - 1].pyr, fl[k - 1].flow, fl[k - 1].dense, fl[k - 1].box_c, fl[k - 1].box_s,
+                                      frames[k]));
         sequential = fl.back().lost;
       }
     }

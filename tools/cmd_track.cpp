@@ -20,7 +20,8 @@ namespace {
 struct TrackArgs {
   std::string video, output, neutral = "auto", curves, debug, name;
   int64_t max_frames = -1;
-  int landmark_interval = 1;
+  int landmark_interval = 1, batch = 2;
+  double flow_weight = 0.5;
   bool no_smooth = false, quiet = false, progress = false;
 };
 
@@ -88,6 +89,8 @@ int run_track(const TrackArgs& a) {
   TrackOptions opt;
   opt.landmark_interval = std::max(1, a.landmark_interval);
   opt.smooth = !a.no_smooth;
+  opt.batch = std::max(1, a.batch);
+  opt.flow_weight = a.flow_weight;
   opt.max_frames = a.max_frames;
   ProgressBar bar(a.progress || (!a.quiet && isatty(2)));
   opt.progress = [&](int64_t done, int64_t total) { bar.update(done, total); };
@@ -174,6 +177,10 @@ Action setup_track(CLI::App& app) {
   app.add_option("--max-frames", a->max_frames, "Track only the first N frames");
   app.add_option("--landmark-interval", a->landmark_interval,
                  "Run dlib's shape predictor every N frames, Lucas-Kanade flow in between (default 1)");
+  app.add_option("--batch", a->batch, "Frames whose shape predictions run in parallel (default 2; 1: one by one)");
+  app.add_option("--flow-weight", a->flow_weight,
+                 "Weight of the Lucas-Kanade landmark over dlib's where the two agree (0..1, default 0.5)")
+      ->check(CLI::Range(0.0, 1.0));
   app.add_option("--name", a->name, "Name in the FAP header (default: the video's file name)");
   app.add_flag("--no-smooth", a->no_smooth, "Do not smooth the landmarks (one-euro filter)");
   app.add_flag("--progress", a->progress, "Show the progress bar even when standard error is not a terminal");

@@ -497,8 +497,8 @@ TEST_F(TrackErrors, AudioOnlyFile) {
 }
 
 TEST_F(TrackErrors, ZeroFrames) {
-  // A Matroska file with a video stream and no frames.
-  const fs::path p = dir_ / "empty.mkv";
+  // An MP4 file with a video stream and no frames (helper B's writer finished at once).
+  const fs::path p = dir_ / "empty.mp4";
   {
     auto w = feri::render::open_video(p.string(), {64, 48}, {});
     w->finish();
