@@ -36,13 +36,14 @@ Rational parse_rate(std::string_view t) {
   if (t[0] == '+') i = 1;
   int64_t whole = 0, frac = 0, scale = 1;
   int digits = 0, decimals = 0;
+  // At most 9 digits on each side of the point, so whole * scale + frac fits in 64 bits.
   for (; i < t.size() && t[i] >= '0' && t[i] <= '9'; ++i, ++digits) {
-    if (digits > 9) bad(t);
+    if (digits >= 9) bad(t);
     whole = whole * 10 + (t[i] - '0');
   }
   if (i < t.size() && t[i] == '.') {
     for (++i; i < t.size() && t[i] >= '0' && t[i] <= '9'; ++i, ++decimals) {
-      if (decimals > 9) bad(t);
+      if (decimals >= 9) bad(t);
       frac = frac * 10 + (t[i] - '0');
       scale *= 10;
     }
@@ -53,28 +54,35 @@ Rational parse_rate(std::string_view t) {
   if (decimals > 0 && decimals <= 3) {
     double v = double(num) / double(scale);
     for (int n : {24, 30, 48, 60, 120})
-      if (std::fabs(v - n * 1000.0 / 1001.0) < 0.005) return {n * 1000, 1001};
+      if (std::fabs(v - n * 1000.0 / 1001.0) < 0.0006) return {n * 1000, 1001};
   }
   return reduced(num, scale);
 }
 
 std::string format_rate(Rational r) {
   if (r.den == 1) return std::to_string(r.num);
-  char b[64];
-  // Decimals that parse_rate reads back exactly: n*1000/1001 with 3 decimals, or 10^k denominators.
-  int64_t d = r.den;
-  while (d % 2 == 0) d /= 2;
-  while (d % 5 == 0) d /= 5;
-  if (r.den == 1001 || d == 1) {
-    std::snprintf(b, sizeof b, "%.9f", r.value());
-    if (r.den == 1001) std::snprintf(b, sizeof b, "%.3f", r.value());
+  if (r.den == 1001 && r.num % 1000 == 0) {  // NTSC: the usual 2 or 3 decimals (29.97, 23.976)
+    char b[32];
+    std::snprintf(b, sizeof b, "%.3f", r.value());
     std::string s = b;
     while (s.back() == '0') s.pop_back();
-    if (s.back() == '.') s.pop_back();
     return s;
   }
-  std::snprintf(b, sizeof b, "%.9g", r.value());
-  return b;
+  // A denominator of 2^a 5^b has an exact decimal: printed from the integers, not a double.
+  int64_t d = r.den, k = 0, pow10 = 1;
+  while (d % 10 == 0) d /= 10, ++k;
+  while (d % 2 == 0) d /= 2, ++k;
+  while (d % 5 == 0) d /= 5, ++k;
+  if (d == 1 && k <= 18) {
+    for (int i = 0; i < k; ++i) pow10 *= 10;
+    __int128 scaled = __int128(r.num) * (pow10 / r.den);
+    std::string whole = std::to_string(int64_t(scaled / pow10));
+    std::string frac = std::to_string(int64_t(scaled % pow10));
+    frac.insert(0, size_t(k) - frac.size(), '0');
+    while (!frac.empty() && frac.back() == '0') frac.pop_back();
+    return frac.empty() ? whole : whole + "." + frac;
+  }
+  return std::to_string(r.num) + "/" + std::to_string(r.den);  // no exact decimal: parse_rate reads this form
 }
 
 }  // namespace fap

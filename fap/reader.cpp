@@ -10,6 +10,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <bit>
 #include <vector>
@@ -221,6 +222,11 @@ struct Reader::Impl {
     auto rate = tok[tok.size() - 2];
     auto count = tok[tok.size() - 1];
     if (tok.size() == 3) {
+      double v;
+      auto [pp, ec] = std::from_chars(rate.first, rate.second, v);
+      if (ec != std::errc() || pp != rate.second)
+        fail("E02", "header needs '<version> <name> <fps> <frames>': found 3 fields, so the frame rate or the frame count is missing",
+             e);
       deviation(5, "header has no name field", rate.first);
     } else {
       header.name = std::string(tok[1].first, size_t(tok[tok.size() - 3].second - tok[1].first));
@@ -232,7 +238,8 @@ struct Reader::Impl {
       if (ec != std::errc() || pp != rate.second)
         fail("E03", "header: expected the frame rate, found '" + show(rate.first, rate.second) + "'", rate.first);
       if (!(v > 0) || !std::isfinite(v))
-        fail("E03", "header: the frame rate must be positive, found '" + show(rate.first, rate.second) + "'", rate.first);
+        fail("E03", "header: the frame rate must be a positive finite number, found '" + show(rate.first, rate.second) + "'",
+             rate.first);
       try {
         header.rate = parse_rate(text(rate));
       } catch (const std::invalid_argument&) {
@@ -349,7 +356,16 @@ struct Reader::Impl {
       nonfinite = low == "inf" || low == "infinity" || low == "nan" || low.rfind("nan(", 0) == 0;
     }
     if (nonfinite) fail("E10", what + ": non-finite value '" + tokstr + "'", s);
-    if (ec == std::errc::result_out_of_range) fail("E10", what + ": '" + tokstr + "' is too large to be finite", s);
+    if (ec == std::errc::result_out_of_range) {
+      // Out of range is either overflow (refused) or underflow (a value below 1e-308: 0).
+      std::string copy(from, t);
+      errno = 0;
+      double u = std::strtod(copy.c_str(), nullptr);
+      if (std::fabs(u) > 1.0) fail("E10", what + ": '" + tokstr + "' is too large to be finite", s);
+      v = 0.0;
+      ec = std::errc();
+      pp = t;
+    }
     if (ec != std::errc() || pp != t) fail("E08", what + ": expected a number, found '" + tokstr + "'", s);
     if (v < kInt32Min || v > kInt32Max) fail("E11", what + ": " + tokstr + " is outside the 32-bit range", s);
     if (integer && v != std::floor(v)) fail("E08", what + ": expected a whole number, found '" + tokstr + "'", s);
@@ -368,6 +384,7 @@ struct Reader::Impl {
   }
 
   void read_values(const char* p, const char* e, Frame& f) {
+    const char* const b0 = p;
     const char* s = p;
     while (s < e && is_space(*s)) ++s;
     double num = number(p, e, "the frame number", true);
@@ -421,8 +438,20 @@ struct Reader::Impl {
     while (p < e && is_space(*p)) ++p;
     if (p < e && *p != '#') {
       const char* t = token_end(p, e);
+      // A second mask line where the values should be: say so.
+      int flags = 0;
+      bool mask_like = true;
+      for (const char* q = b0; q < e && mask_like;) {
+        while (q < e && is_space(*q)) ++q;
+        if (q == e || *q == '#') break;
+        const char* te = token_end(q, e);
+        mask_like = te - q == 1 && (*q == '0' || *q == '1');
+        ++flags;
+        q = te;
+      }
+      std::string hint = mask_like && flags >= 68 ? " (this line looks like a mask line: is a value line missing?)" : "";
       fail("E14", "frame has more values than its mask line sets (" + std::to_string(f.mask.count()) +
-                      " FAPs): unexpected '" + show(p, t) + "'", p);
+                      " FAPs): unexpected '" + show(p, t) + "'" + hint, p);
     }
     if ((negative_lo & unidirectional_lo_) | (negative_hi & unidirectional_hi_))
       for (int i = 2; i < kNumFaps; ++i)

@@ -1,6 +1,7 @@
 // The .fap writer: canonical 2.1 and the dialects the Xface and GRETA readers load.
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 
 #include "fap/fap.h"
@@ -35,7 +36,14 @@ void Writer::header(const Header& h) {
   emit("2.1 ");
   emit(h.name.empty() ? "untitled" : h.name);
   emit(" ");
-  emit(format_rate(h.rate));
+  // Other readers take a decimal: a rate with no exact decimal (10/3) is written to 9 digits.
+  std::string rate = format_rate(h.rate);
+  if (rate.find('/') != std::string::npos) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.9g", h.rate.value());
+    rate = b;
+  }
+  emit(rate);
   emit(" ");
   put_int(buf_, h.declared);
   emit("\n");

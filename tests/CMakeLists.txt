@@ -17,13 +17,14 @@ set(FERI_TEST_DEFINES
   FERI_SPEC_DIR="${PROJECT_SOURCE_DIR}/spec")
 
 # feri_test(<name> SOURCES ... LIBS ...): one gtest executable, its tests registered in ctest.
+# FERI_BIN names the built feri command (built by the same `ninja` run; no target dependency,
+# so a library test builds without the whole command).
 function(feri_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE ${FERI_TEST_DEFINES} FERI_BIN="$<TARGET_FILE:feri>")
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest_main feri_warnings)
-  add_dependencies(${name} feri)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 

@@ -166,3 +166,20 @@ TEST(Composite, VisemeChangesTheMouthRegion) {
   cv::Rect forehead(int(m.x) - 20, 20, 40, 20);  // far from the mouth: unchanged
   EXPECT_EQ(cv::norm(out(forehead), photo()(forehead), cv::NORM_INF), 0.0);
 }
+
+TEST(Composite, ClosedLidsCoverThePupil) {
+  Deformer d(face());
+  Compositor c(face(), photo());
+  fap::Frame f = frame_with({{19, 1024}, {20, 1024}});
+  auto pts = d.deform(f);
+  // close_t_l_eyelid = 1024 IRISD brings the upper lid middle down to the lower lid middle.
+  EXPECT_NEAR(pts[size_t(vertex("3.1"))].y, face().mesh.vertices[size_t(vertex("3.3"))].p.y, 0.01);
+  cv::Mat out;
+  c.render(pts, f, out);
+  for (const char* pupil : {"3.5", "3.6"}) {
+    cv::Point p(face().feature_points.at(pupil));
+    cv::Vec3b was = photo().at<cv::Vec3b>(p), now = out.at<cv::Vec3b>(p);
+    // The dark pupil is replaced by lid skin, which is brighter.
+    EXPECT_GT(int(now[2]), int(was[2]) + 25) << pupil << " was " << was << " now " << now;
+  }
+}

@@ -66,7 +66,8 @@ TEST(Errors, RefusedInBothModes) {
        "truncated frame: expected FAP 1 (viseme) viseme_blend, found the end of the line"},
       // A second mask line where the value line should be: read as frame 0 with FAP 3 = 0.
       {"value line missing", H + m({3}) + m({3}) + "0 1\n", "E14", 3, 5,
-       "frame has more values than its mask line sets (1 FAPs): unexpected '1'"},
+       "frame has more values than its mask line sets (1 FAPs): unexpected '1' (this line looks like a mask line: is a value "
+       "line missing?)"},
       {"comment eats the values", H + m({3}) + "0 # 5\n", "E09", 3, 3, "truncated frame: expected FAP 3 (open_jaw), found the end of the line"},
       // extra values
       {"extra value", H + m({3}) + "0 5 6\n", "E14", 3, 5, "frame has more values than its mask line sets (1 FAPs): unexpected '6'"},
@@ -80,10 +81,10 @@ TEST(Errors, RefusedInBothModes) {
       {"header of one field", "2.1\n", "E02", 1, 4,
        "header needs '<version> <name> <fps> <frames>', found 1 field(s): the frame rate or the frame count is missing"},
       {"bad version", "v2 name 25 1\n", "E02", 1, 1, "header: expected a version number such as 2.1, found 'v2'"},
-      {"rate 0", "2.1 bad 0 1\n", "E03", 1, 9, "header: the frame rate must be positive, found '0'"},
-      {"rate -5", "2.1 bad -5 1\n", "E03", 1, 9, "header: the frame rate must be positive, found '-5'"},
+      {"rate 0", "2.1 bad 0 1\n", "E03", 1, 9, "header: the frame rate must be a positive finite number, found '0'"},
+      {"rate -5", "2.1 bad -5 1\n", "E03", 1, 9, "header: the frame rate must be a positive finite number, found '-5'"},
       {"rate text", "2.1 bad fast 1\n", "E03", 1, 9, "header: expected the frame rate, found 'fast'"},
-      {"rate inf", "2.1 bad inf 1\n", "E03", 1, 9, "header: the frame rate must be positive, found 'inf'"},
+      {"rate inf", "2.1 bad inf 1\n", "E03", 1, 9, "header: the frame rate must be a positive finite number, found 'inf'"},
       {"rate with exponent", "2.1 bad 2.5e1 1\n", "E03", 1, 9,
        "header: expected a decimal frame rate such as 25 or 29.97, found '2.5e1'"},
       {"count text", "2.1 bad 25 many\n", "E04", 1, 12, "header: expected the frame count (a whole number >= 0), found 'many'"},
@@ -123,9 +124,10 @@ TEST(Errors, RefusedInBothModes) {
 // missing count therefore shows as a bad rate.
 TEST(Errors, HeaderWithNameButNoCount) {
   fap::Diagnostic d = error_of("2.1 myname 25\n");
-  EXPECT_EQ(d.code, "E03");
-  EXPECT_EQ(d.message, "header: expected the frame rate, found 'myname'");
-  EXPECT_EQ(d.column, 5);
+  EXPECT_EQ(d.code, "E02");
+  EXPECT_EQ(d.message,
+            "header needs '<version> <name> <fps> <frames>': found 3 fields, so the frame rate or the frame count is missing");
+  EXPECT_EQ(d.column, 14);
 }
 
 // Random bytes: never a crash; refused in strict mode (lenient mode may, very rarely, see
