@@ -94,8 +94,9 @@ HeadPose estimate_pose(std::span<const cv::Point2f> landmarks, cv::Size image);
 struct TrackOptions {
   int landmark_interval = 1;  // run the shape predictor every N frames, Lucas-Kanade in between
   // Frames tracked together (Tracker::step on a span): their shape predictions run in
-  // parallel threads; the flow chain and the fusion stay sequential. 1: strictly per frame.
-  int batch = 2;
+  // parallel threads; the flow chain and the fusion stay sequential. 1: strictly per frame
+  // (the default: with dlib at ~1 ms per face the thread hand-off costs more than it saves).
+  int batch = 1;
   double verify_seconds = 1;  // verify the tracked face with a local detection this often (0: never)
   bool smooth = true;         // one-euro filter on the landmarks
   // In inter-ocular distances per second (the landmarks are filtered in IOD units).

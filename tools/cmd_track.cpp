@@ -20,7 +20,7 @@ namespace {
 struct TrackArgs {
   std::string video, output, neutral = "auto", curves, debug, name;
   int64_t max_frames = -1;
-  int landmark_interval = 1, batch = 2;
+  int landmark_interval = 1, batch = 1;
   double flow_weight = 0.5;
   bool no_smooth = false, quiet = false, progress = false;
 };
@@ -177,7 +177,7 @@ Action setup_track(CLI::App& app) {
   app.add_option("--max-frames", a->max_frames, "Track only the first N frames");
   app.add_option("--landmark-interval", a->landmark_interval,
                  "Run dlib's shape predictor every N frames, Lucas-Kanade flow in between (default 1)");
-  app.add_option("--batch", a->batch, "Frames whose shape predictions run in parallel (default 2; 1: one by one)");
+  app.add_option("--batch", a->batch, "Frames whose shape predictions run in parallel (default 1: one by one)");
   app.add_option("--flow-weight", a->flow_weight,
                  "Weight of the Lucas-Kanade landmark over dlib's where the two agree (0..1, default 0.5)")
       ->check(CLI::Range(0.0, 1.0));

@@ -504,7 +504,15 @@ TEST_F(TrackErrors, ZeroFrames) {
     w->finish();
   }
   ASSERT_TRUE(fs::exists(p));
-  expect_refused(p, "no frames");
+  // libav refuses such a file when opening it (the container holds no decodable stream
+  // parameters) or the tracker finds no frame in it: either way a clear refusal naming it.
+  const auto before = listing(dir_);
+  CmdResult r = run("track " + p.string() + " -o " + (dir_ / "out.fap").string());
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_TRUE(r.output.find("no frames") != std::string::npos || r.output.find("no video stream") != std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("empty.mp4"), std::string::npos) << r.output;
+  EXPECT_EQ(listing(dir_), before);
 }
 
 TEST_F(TrackErrors, NoFace) {
