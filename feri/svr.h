@@ -39,9 +39,11 @@ struct SvrParams {
 };
 
 struct SvrSearch {
-  std::vector<double> C{0.5, 4, 32};
-  std::vector<double> gamma_scaled{0.3, 1, 3};  // gamma = value / (used input dimensions)
-  std::vector<double> epsilon{0.05, 0.2};
+  // The default grid is small so that 950 frames x 23 components train in well under a
+  // minute on two cores; widen it for a finer search.
+  std::vector<double> C{1, 10};
+  std::vector<double> gamma_scaled{0.5, 2};  // gamma = value / (used input dimensions)
+  std::vector<double> epsilon{0.2};
   int folds = 3;    // contiguous blocks (frames of a video are correlated)
   int threads = 0;  // 0: hardware concurrency
 };

@@ -65,3 +65,11 @@ render::Layer make_wrinkle_layer(std::shared_ptr<const WrinkleModel> model, cons
 }
 
 }  // namespace feri
+
+namespace feri {
+std::shared_ptr<const WrinkleModel> wrinkle_model_option(const std::string& name,
+                                                         const std::function<const render::LandmarkDetector&()>& detector) {
+  if (name == "default") return default_wrinkle_model(detector());
+  return std::make_shared<const WrinkleModel>(load_model(name));
+}
+}  // namespace feri

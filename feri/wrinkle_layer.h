@@ -45,3 +45,10 @@ render::Layer make_wrinkle_layer(std::shared_ptr<const WrinkleModel> model, cons
                                  const WrinkleOptions& options = {});
 
 }  // namespace feri
+
+namespace feri {
+// The model a `--feri` option names: a model file, or "default" (default_wrinkle_model,
+// trained on first use). detector() is called only when training is needed.
+std::shared_ptr<const WrinkleModel> wrinkle_model_option(const std::string& name,
+                                                         const std::function<const render::LandmarkDetector&()>& detector);
+}  // namespace feri

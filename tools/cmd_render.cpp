@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 #include <optional>
 
+#include "feri/wrinkle_layer.h"
 #include "render/composite.h"
 #include "render/default_face.h"
 #include "render/deform.h"
@@ -27,6 +28,8 @@ struct RenderArgs {
   std::vector<std::string> faces, photos;
   int crf = 18, contact_every = 10, threads = 0;
   bool quiet = false, progress = false;
+  std::string feri;  // wrinkle model file or "default" (issue 6)
+  double feri_sigma = 1.0;
 };
 
 // One face being animated: its model, photo, deformer and compositor.
@@ -101,6 +104,11 @@ int run_render(const RenderArgs& a) {
     ac.deformer = std::make_unique<render::Deformer>(ac.model);
     ac.compositor = std::make_unique<render::Compositor>(ac.model, ac.photo, a.threads);
     ac.crop = a.crop == "face" ? face_crop(ac.model, ac.photo.size()) : cv::Rect(0, 0, ac.photo.cols, ac.photo.rows);
+  }
+  if (!a.feri.empty()) {  // wrinkles: one model drives every face in sync
+    std::shared_ptr<const WrinkleModel> wm;
+    try { wm = wrinkle_model_option(a.feri, get_detector); } catch (const std::exception& e) { throw Failure(e.what()); }
+    for (Actor& ac : actors) ac.compositor->add_layer(make_wrinkle_layer(wm, ac.model, {a.feri_sigma}));
   }
   // Side by side at the first face's height.
   const int height = actors[0].crop.height;
@@ -231,6 +239,9 @@ Action setup_render(CLI::App& app) {
   app.add_option("--contact-sheet", a->contact_sheet, "Also write every Nth frame in a grid to this PNG");
   app.add_option("--contact-every", a->contact_every, "N for --contact-sheet (default 10)")->check(CLI::Range(1, 100000));
   app.add_option("--threads", a->threads, "Warp threads (0: all cores)");
+  app.add_option("--feri", a->feri, "Wrinkle model from `feri train`, or 'default' (franck.mp4, trained once and cached)");
+  app.add_option("--feri-sigma", a->feri_sigma, "Gaussian smoothing of the wrinkle ratio image, canonical pixels (default 1)")
+      ->check(CLI::Range(0.0, 50.0));
   app.add_flag("--progress", a->progress, "Show the progress bar even when standard error is not a terminal");
   app.add_flag("-q,--quiet", a->quiet, "No progress bar and no summary");
   return [a] { return run_render(*a); };

@@ -33,5 +33,7 @@ Action setup_plot(CLI::App&);
 Action setup_track(CLI::App&);
 Action setup_fit(CLI::App&);
 Action setup_render(CLI::App&);
+Action setup_train(CLI::App&);
+Action setup_eval(CLI::App&);
 
 }  // namespace feri::tools

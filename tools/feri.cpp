@@ -18,6 +18,8 @@ const Command kCommands[] = {
     {"plot", "Draw FAP curves over time into a PNG picture", setup_plot},
     {"track", "Track a video of a real face and write its FAPs (.fap), edge curves and an overlay", setup_track},
     {"render", "Render a FAP file on one or more faces into a video (H.264, FFV1) or frames (PNG, EXR)", setup_render},
+    {"train", "Learn the wrinkle model (FERI, Eigen FERI, SVR) from a performer video", setup_train},
+    {"eval", "Compare renders with and without wrinkles to a performer video's held-out frames (SSIM, PSNR)", setup_eval},
     {"fit", "Fit the face mesh to a frontal neutral photo and write a face model (JSON)", setup_fit},
 };
 

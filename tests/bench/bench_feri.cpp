@@ -1,0 +1,105 @@
+// Benchmarks of the wrinkle model (issue 6):
+//  - BM_TrainAfterTracking: `feri train` on franck.mp4 frames 0-949, the time after tracking
+//    (face fit on the neutral frame, decoding, FERI + ERI extraction, PCA, cross-validated
+//    SVR). Goal: under 60 s. One iteration; the time is the manual time.
+//  - BM_Render/geometry and BM_Render/wrinkles: deform + warp + composite of grace_hopper
+//    (512x600) over a varied FAP sequence, without and with the wrinkle layer (the default
+//    model, or $FERI_BENCH_MODEL). Goal: wrinkles cost under half the geometry-only frame time.
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <memory>
+#include <optional>
+
+#include "feri/wrinkle_layer.h"
+#include "feri/wrinkle_model.h"
+#include "render/composite.h"
+#include "render/data.h"
+#include "render/default_face.h"
+#include "render/deform.h"
+#include "render/image_io.h"
+
+namespace {
+
+using namespace feri;
+
+const render::LandmarkDetector& detector() {
+  static render::LandmarkDetector d;
+  return d;
+}
+
+void BM_TrainAfterTracking(benchmark::State& state) {
+  const auto video = data::find(data::Item::FranckVideo);
+  if (!video) {
+    state.SkipWithError("franck.mp4 not in the setup cache (scripts/setup)");
+    return;
+  }
+  for (auto _ : state) {
+    VideoTrainOptions o;
+    const VideoTrainResult r = train_from_video(video->string(), detector(), o);
+    state.SetIterationTime(r.train_seconds);
+    state.counters["track_s"] = r.track_seconds;
+    state.counters["components"] = r.model.components();
+    state.counters["cv_rel"] = r.model.info.cv_relative;
+    state.counters["pca_feri"] = r.model.info.pca_rmse_feri;
+    state.counters["pca_eri"] = r.model.info.pca_rmse_eri;
+  }
+}
+BENCHMARK(BM_TrainAfterTracking)->Iterations(1)->UseManualTime()->Unit(benchmark::kSecond);
+
+struct RenderFixture {
+  render::FaceModel face;
+  cv::Mat photo;
+  std::shared_ptr<const WrinkleModel> model;
+  std::vector<fap::Frame> frames;
+};
+
+RenderFixture& fixture() {
+  static std::optional<RenderFixture> f;
+  if (!f) {
+    f.emplace();
+    f->face = render::default_face(detector);
+    f->photo = render::read_image_bgr8(f->face.photo.path);
+    const char* m = std::getenv("FERI_BENCH_MODEL");
+    f->model = m ? std::make_shared<const WrinkleModel>(load_model(m)) : default_wrinkle_model(detector());
+    for (int i = 0; i < 240; ++i) {
+      fap::Frame g;
+      for (int k = 1; k <= fap::kNumFaps; ++k) g.set(k, 0);
+      const double t = i / 24.0;
+      for (int k = 31; k <= 36; ++k) g.set(k, 150 * (0.5 + 0.5 * std::sin(1.3 * t)));
+      for (int k : {12, 13, 59, 60}) g.set(k, 120 * (0.5 + 0.5 * std::sin(0.7 * t + 1)));
+      for (int k : {53, 54}) g.set(k, 80 * (0.5 + 0.5 * std::sin(0.9 * t)));
+      g.set(3, 200 * (0.5 + 0.5 * std::sin(2.1 * t)));
+      f->frames.push_back(fap::expand_high_level(g));
+    }
+  }
+  return *f;
+}
+
+void BM_Render(benchmark::State& state) {
+  if (!data::find(data::Item::DefaultFace) || !data::find(data::Item::DlibLandmarks)) {
+    state.SkipWithError("grace_hopper.jpg or dlib's model not installed");
+    return;
+  }
+  RenderFixture& f = fixture();
+  render::Deformer deformer(f.face);
+  render::Compositor comp(f.face, f.photo, 0);
+  if (state.range(0)) comp.add_layer(make_wrinkle_layer(f.model, f.face, {}));
+  std::vector<cv::Point2f> d;
+  cv::Mat out;
+  size_t i = 0;
+  for (auto _ : state) {
+    const fap::Frame& g = f.frames[i++ % f.frames.size()];
+    deformer.deform(g, d);
+    comp.render(d, g, out);
+    benchmark::DoNotOptimize(out.data);
+  }
+  state.counters["fps"] = benchmark::Counter(double(state.iterations()), benchmark::Counter::kIsRate);
+  state.SetLabel(state.range(0) ? "wrinkles" : "geometry");
+}
+BENCHMARK(BM_Render)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
