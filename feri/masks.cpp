@@ -46,6 +46,8 @@ Masks make_masks(const FeatureCurves& curves, cv::Size size, const MaskOptions& 
   m.F = cv::Mat::zeros(size, CV_8U);
   m.S = cv::Mat::zeros(size, CV_8U);
   fill_curve(m.F, curves[0], o.samples, {0, 0});
+  if (o.outline_margin > 0)
+    cv::erode(m.F, m.F, cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * o.outline_margin + 1, 2 * o.outline_margin + 1}));
   for (size_t c = 1; c < 7; ++c) fill_curve(m.S, curves[c], o.samples, {0, 0});
   if (o.feature_margin > 0)
     cv::dilate(m.S, m.S, cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * o.feature_margin + 1, 2 * o.feature_margin + 1}));

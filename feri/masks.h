@@ -25,6 +25,7 @@ FeatureCurves transform_curves(const FeatureCurves& c, const cv::Matx23d& m);
 struct MaskOptions {
   int samples = 128;       // points of each spline polygon
   int feature_margin = 0;  // grow S by this many pixels (before W = F - S)
+  int outline_margin = 0;  // shrink F by this many pixels (keeps W off the silhouette edge)
 };
 
 struct Masks {

@@ -36,6 +36,7 @@ RatioExtractor::RatioExtractor(const cv::Mat& ref_bgr, const FeatureCurves& ref_
   for (const cv::Point2f& p : ref_mesh) mesh_c_.push_back(apply(canon_, p));
   MaskOptions mo;
   mo.feature_margin = o.feature_margin;
+  mo.outline_margin = o.outline_margin;
   masks_r_ = make_masks(transform_curves(ref_curves, canon_), o.canonical, mo);
   canonical_luma(ref_bgr, canon_, luma_r_);
 }
@@ -55,6 +56,7 @@ void RatioExtractor::feri(const cv::Mat& bgr, const cv::Matx23d& to_ref, const F
   canonical_luma(bgr, m, luma);
   MaskOptions mo;
   mo.feature_margin = opt_.feature_margin;
+  mo.outline_margin = opt_.outline_margin;
   const Masks me = make_masks(transform_curves(curves, m), opt_.canonical, mo);
   R.create(opt_.canonical, CV_32F);
   for (int y = 0; y < R.rows; ++y) {

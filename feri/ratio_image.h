@@ -29,8 +29,9 @@ constexpr int kCanonicalWidth = 128, kCanonicalHeight = 160, kCanonicalMargin = 
 struct RatioOptions {
   cv::Size canonical{kCanonicalWidth, kCanonicalHeight};
   float dark = 10.0f;  // luminance (0..255) under which a pixel gives ratio 1
-  float min_ratio = 0.4f, max_ratio = 2.5f;
+  float min_ratio = 0.4f, max_ratio = 1.6f;
   int feature_margin = 1;  // canonical pixels by which the feature regions S grow
+  int outline_margin = 3;  // canonical pixels by which F shrinks (the silhouette edge moves with yaw)
 };
 
 // The similarity taking reference image pixels into the canonical image: the outline's

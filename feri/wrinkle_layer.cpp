@@ -1,5 +1,6 @@
 #include "feri/wrinkle_layer.h"
 
+#include <algorithm>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
@@ -30,7 +31,10 @@ WrinkleLayer::WrinkleLayer(std::shared_ptr<const WrinkleModel> model, const rend
 
 void WrinkleLayer::apply(cv::Mat& bgr, const std::vector<cv::Point2f>& deformed, const fap::Frame& f) {
   if (deformed.size() != model_->mesh.size()) throw std::invalid_argument("wrinkle layer: deformed mesh size mismatch");
-  model_->coefficients(f, coef_.data(), scratch_);
+  if (opt_.mean_only)
+    std::fill(coef_.begin(), coef_.end(), 0.0f);
+  else
+    model_->coefficients(f, coef_.data(), scratch_);
   model_->rebuild(coef_.data(), r_);
   if (opt_.sigma > 0) cv::GaussianBlur(r_, r_, {0, 0}, opt_.sigma, opt_.sigma, cv::BORDER_REPLICATE);
   if (opt_.strength != 1.0f) cv::pow(r_, opt_.strength, r_);

@@ -18,6 +18,7 @@ namespace feri {
 struct WrinkleOptions {
   double sigma = 1.0;     // Gaussian smoothing of R, canonical pixels (0: none)
   float strength = 1.0f;  // R^strength (1: as learnt)
+  bool mean_only = false;  // ablation: the mean FERI for every frame (no SVR), for evaluation
 };
 
 class WrinkleLayer {

@@ -28,7 +28,7 @@ struct EvalArgs {
   std::string video, model, frames = "950:", images;
   double sigma = 1.0;
   int every = 1, image_count = 4;
-  bool quiet = false, progress = false;
+  bool quiet = false, progress = false, mean_only = false;
 };
 
 std::pair<int64_t, int64_t> parse_frames(const std::string& s) {
@@ -138,6 +138,7 @@ int run_eval(const EvalArgs& a) {
   render::Compositor comp(face, ref, 0);
   WrinkleOptions wo;
   wo.sigma = a.sigma;
+  wo.mean_only = a.mean_only;
   WrinkleLayer layer(model, face, wo);
 
   const std::vector<cv::Point2f>& nlm = track.frames[size_t(enc.neutral)].landmarks;
@@ -212,6 +213,7 @@ Action setup_eval(CLI::App& app) {
       ->check(CLI::Range(0.0, 50.0));
   app.add_option("--images", a->images, "Write side-by-side PNGs (real | geometry | wrinkles) as PREFIX_<frame>.png");
   app.add_option("--image-count", a->image_count, "How many side-by-side images (default 4)")->check(CLI::Range(0, 1000));
+  app.add_flag("--mean-only", a->mean_only, "Ablation: apply the mean FERI to every frame (no SVR prediction)");
   app.add_flag("--progress", a->progress, "Show the progress bar even when standard error is not a terminal");
   app.add_flag("-q,--quiet", a->quiet, "No progress bar");
   return [a] { return run_eval(*a); };
