@@ -2,13 +2,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
 #include "tools/atomic_output.h"
 #include "tools/commands.h"
 #include "tools/fap_input.h"
+#include "tools/png.h"
 
 namespace feri::tools {
 namespace {
@@ -127,8 +127,7 @@ Action setup_plot(CLI::App& app) {
       text(img, fap::format_g(t), {x - 8, axis_y + 12}, 0.4);
     }
     text(img, "time (s)", {kLeft + plot_w / 2 - 30, axis_y + 32}, 0.45);
-    std::vector<uchar> png;
-    if (!cv::imencode(".png", img, png)) throw Failure(o->out + ": PNG encoding failed");
+    std::vector<uint8_t> png = encode_png(img);
     AtomicOutput out(o->out);
     if (std::fwrite(png.data(), 1, png.size(), out.file()) != png.size()) throw Failure(o->out + ": write failed");
     out.commit();

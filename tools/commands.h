@@ -16,7 +16,7 @@ using Setup = Action (*)(CLI::App& sub);
 struct Command {
   const char* name;
   const char* summary;
-  Setup setup;
+  Setup setup;  // nullptr in the binary that does not carry the command (see feri.cpp)
 };
 
 // A user-facing failure: main prints "feri: error: <what>" and exits with `code`.
