@@ -1,5 +1,7 @@
 #include "render/deform.h"
 
+#include "render/mesh_template.h"
+
 #include <Eigen/Dense>
 #include <cmath>
 
@@ -13,6 +15,8 @@ double tps_kernel(double dx, double dy) {
 }
 
 bool is_rotation(int fap) { return fap >= 48 && fap <= 50; }
+
+constexpr float kRingHeadWeight = 0.7f;  // how much of a head rotation the first ring follows (the second: half)
 
 }  // namespace
 
@@ -44,8 +48,14 @@ Deformer::Deformer(const FaceModel& face) {
     }
   }
 
+  // Controls: feature and border vertices, and the two rings outside the face outline,
+  // which hold still for expressions so that only the face region moves (and costs warp
+  // time); head rotation still turns them, faded (head_weight_ below).
+  const MeshTemplate& tmpl = mesh_template();
+  const bool rings = tmpl.vertices.size() == nv;
+  auto ring_of = [&](size_t i) { return rings ? tmpl.vertices[i].ring : -1; };
   for (size_t i = 0; i < nv; ++i)
-    (mesh.vertices[i].role == VertexRole::Passive ? passive_ : control_).push_back(int(i));
+    (mesh.vertices[i].role == VertexRole::Passive && ring_of(i) < 1 ? passive_ : control_).push_back(int(i));
 
   // Thin-plate spline through the control vertices, solved once: the passive displacements
   // are spline_ (passive x control) times the control displacements. Coordinates are
@@ -88,8 +98,12 @@ Deformer::Deformer(const FaceModel& face) {
   head_weight_.assign(nv, 0.f);
   std::vector<float> cw(n);
   for (size_t a = 0; a < n; ++a) {
-    cw[a] = mesh.vertices[size_t(control_[a])].role == VertexRole::Border ? 0.f : 1.f;
-    head_weight_[size_t(control_[a])] = cw[a];
+    const size_t v = size_t(control_[a]);
+    cw[a] = mesh.vertices[v].role == VertexRole::Border ? 0.f
+            : ring_of(v) == 1                          ? kRingHeadWeight
+            : ring_of(v) == 2                          ? kRingHeadWeight / 2
+                                                       : 1.f;
+    head_weight_[v] = cw[a];
   }
   for (size_t i = 0; i < m; ++i) {
     float w = 0;
@@ -131,6 +145,10 @@ void Deformer::deform(const fap::Frame& f, std::vector<cv::Point2f>& out) const 
       x += row[a] * d.x;
       y += row[a] * d.y;
     }
+    // Far from the moving points the spline leaves hundredths of a pixel: snap those to
+    // zero, so the warper skips every triangle that does not visibly move (the background).
+    constexpr float kStill = 1.f / 64;
+    if (std::fabs(x) < kStill && std::fabs(y) < kStill) x = y = 0;
     disp[size_t(passive_[i])] = {x, y};
   }
   for (size_t i = 0; i < nv; ++i) out[i] += disp[i];

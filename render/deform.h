@@ -2,8 +2,9 @@
 //
 // Feature vertices move by value x FAPU along each FAP's direction (fap::fap_influences:
 // a FAP's own point, plus the points it carries, e.g. the jaw the lower lip); FAPs acting on
-// one point add. Border vertices never move. Passive vertices follow by a thin-plate spline
-// through the feature and border vertices' displacements, precomputed per face, so a frame
+// one point add. Border vertices never move, nor, for expressions, the template's two
+// rings outside the face outline. Passive vertices follow by a thin-plate spline through
+// those vertices' displacements, precomputed per face, so a frame
 // costs one matrix-vector product. Head rotation (FAPs 48-50) turns every vertex about the
 // head pivot, roll in the image plane and yaw/pitch through the vertex depths (weak
 // perspective), faded to zero towards the fixed border by the same spline.

@@ -183,3 +183,4 @@ TEST(Composite, ClosedLidsCoverThePupil) {
     EXPECT_GT(int(now[2]), int(was[2]) + 25) << pupil << " was " << was << " now " << now;
   }
 }
+
