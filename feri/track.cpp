@@ -11,12 +11,14 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <numbers>
+#include <optional>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 #include <thread>
 
 #include "render/face_model.h"
+#include "render/mesh_template.h"
 #include "render/video.h"
 
 namespace feri {
@@ -264,6 +266,74 @@ std::vector<cv::Point2f> stabilise(std::span<const cv::Point2f> frame, std::span
 }
 
 // ---------------------------------------------------------------------------------------
+// Pose relative to the neutral frame (the renderer's weak-perspective model)
+
+NeutralPose::NeutralPose(std::span<const cv::Point2f> neutral) : neutral_(neutral.begin(), neutral.end()) {
+  if (neutral.size() != size_t(render::kNumLandmarks)) throw std::invalid_argument("expected 68 landmarks");
+  const render::MeshTemplate& t = render::mesh_template();
+  const double iod = std::max(1e-6, inter_ocular(neutral));
+  depth_.assign(neutral.size(), 0.f);
+  for (const render::TemplateVertex& v : t.vertices)
+    if (v.landmark >= 0 && v.landmark < render::kNumLandmarks) depth_[size_t(v.landmark)] = float(v.depth * iod);
+  for (int i : kRigid) centre_ += cv::Point2d(neutral[size_t(i)]);
+  centre_ *= 1.0 / double(std::size(kRigid));
+}
+
+cv::Point2f NeutralPose::apply(const RelativePose& p, size_t i, cv::Point2f q) const {
+  const double x = q.x - centre_.x, y = q.y - centre_.y, d = depth_[i];
+  const double u = x * std::cos(p.yaw) + d * std::sin(p.yaw), v = y * std::cos(p.pitch) + d * std::sin(p.pitch);
+  const double cr = std::cos(p.roll), sr = std::sin(p.roll);
+  return {float(p.scale * (u * cr + v * sr) + p.t.x), float(p.scale * (-u * sr + v * cr) + p.t.y)};
+}
+
+RelativePose NeutralPose::fit(std::span<const cv::Point2f> frame) const {
+  if (frame.size() != neutral_.size()) throw std::invalid_argument("expected 68 landmarks");
+  // Start from the similarity of the rigid landmarks (angle() is clockwise on screen).
+  const Similarity sim = fit_similarity(neutral_, frame, kRigid);
+  RelativePose p;
+  p.scale = sim.scale();
+  p.roll = -sim.angle();
+  p.t = cv::Point2d(sim(cv::Point2f(centre_)));
+  const double huber = 0.03 * std::max(1e-6, inter_ocular(neutral_)) * p.scale;
+  for (int iter = 0; iter < 20; ++iter) {
+    cv::Matx66d JtJ = cv::Matx66d::zeros();
+    cv::Vec6d Jtr = cv::Vec6d::all(0);
+    const double ca = std::cos(p.yaw), sa = std::sin(p.yaw), cb = std::cos(p.pitch), sb = std::sin(p.pitch);
+    const double cr = std::cos(p.roll), sr = std::sin(p.roll), sc = p.scale;
+    for (int i : kRigid) {
+      const double x = neutral_[size_t(i)].x - centre_.x, y = neutral_[size_t(i)].y - centre_.y, d = depth_[size_t(i)];
+      const double u = x * ca + d * sa, v = y * cb + d * sb;
+      const double px = sc * (u * cr + v * sr) + p.t.x, py = sc * (-u * sr + v * cr) + p.t.y;
+      const double rx = frame[size_t(i)].x - px, ry = frame[size_t(i)].y - py;
+      const double e = std::hypot(rx, ry), w = e > huber ? huber / e : 1.0;
+      const double du = -x * sa + d * ca, dv = -y * sb + d * cb;
+      // d(px, py) / d(scale, roll, yaw, pitch, tx, ty)
+      const cv::Vec6d jx(u * cr + v * sr, sc * (-u * sr + v * cr), sc * cr * du, sc * sr * dv, 1, 0);
+      const cv::Vec6d jy(-u * sr + v * cr, sc * (-u * cr - v * sr), -sc * sr * du, sc * cr * dv, 0, 1);
+      JtJ += w * (jx * jx.t() + jy * jy.t());
+      Jtr += w * (jx * rx + jy * ry);
+    }
+    cv::Vec6d step;
+    if (!cv::solve(JtJ, Jtr, step, cv::DECOMP_SVD)) break;
+    p.scale += step[0], p.roll += step[1], p.yaw += step[2], p.pitch += step[3], p.t.x += step[4], p.t.y += step[5];
+    if (std::abs(step[2]) + std::abs(step[3]) + std::abs(step[1]) < 1e-7 && std::abs(step[4]) + std::abs(step[5]) < 1e-4) break;
+  }
+  return p;
+}
+
+std::vector<cv::Point2f> NeutralPose::stabilise(std::span<const cv::Point2f> frame, const RelativePose& p) const {
+  const double ca = std::cos(p.yaw), sa = std::sin(p.yaw), cb = std::cos(p.pitch), sb = std::sin(p.pitch);
+  const double cr = std::cos(p.roll), sr = std::sin(p.roll), k = 1 / std::max(1e-9, p.scale);
+  std::vector<cv::Point2f> out(frame.size());
+  for (size_t i = 0; i < frame.size(); ++i) {
+    const double dx = frame[i].x - p.t.x, dy = frame[i].y - p.t.y, d = i < depth_.size() ? depth_[i] : 0.0;
+    const double u = k * (dx * cr - dy * sr), v = k * (dx * sr + dy * cr);  // R(roll)^T / scale
+    out[i] = cv::Point2f(float(centre_.x + (u - d * sa) / ca), float(centre_.y + (v - d * sb) / cb));
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------
 // The tracker
 
 namespace {
@@ -401,6 +471,19 @@ struct Tracker::Impl {
     return r;
   }
 
+  // A verification's detection re-anchors the predictor's box only when the tracked box has
+  // drifted from it: dlib's landmarks depend on the box (on a face with a weak outline, a
+  // few pixels of box move the jaw line and the eye corners by several pixels), so
+  // re-anchoring on the detector's own jitter once a second would step every landmark.
+  static void reanchor(Flow& f, const cv::Rect& b) {
+    const cv::Point2f c(float(b.x + b.width / 2.0), float(b.y + b.height / 2.0));
+    const float side = float(std::sqrt(double(b.area())));
+    if (norm(c - f.box_c) > 0.15 * side || std::abs(std::log(side / std::max(1e-3f, f.box_s))) > 0.15) {
+      f.box_c = c;
+      f.box_s = side;
+    }
+  }
+
   // Phase 3: fuse the flow with dlib's landmarks `d` (empty: flow only), correct the curve
   // points' drift, commit the state and produce the frame's result.
   TrackedFrame finish(Flow& f, const std::vector<cv::Point2f>& d, const cv::Mat& bgr, bool lost) {
@@ -470,8 +553,7 @@ struct Tracker::Impl {
       if (b.empty()) {
         lost = true;
       } else {
-        f.box_c = {float(b.x + b.width / 2.0), float(b.y + b.height / 2.0)};
-        f.box_s = float(std::sqrt(double(b.area())));
+        reanchor(f, b);
       }
     }
     return finish(f, d, bgr, lost);
@@ -747,18 +829,49 @@ Encoded encode_track(const Track& track, int64_t neutral, bool round) {
   } catch (const std::invalid_argument& e) {
     throw TrackError(track.source + ": neutral frame " + std::to_string(neutral) + ": " + e.what());
   }
+  std::optional<NeutralPose> pose;
+  try {
+    pose.emplace(n.landmarks);
+  } catch (const std::exception& e) {
+    throw TrackError(track.source + ": " + e.what());
+  }
   const std::bitset<fap::kNumFaps> obs = observable_faps();
   const fap::EncodeOptions eo{round};
+  // FAPs that carry other feature points with them (the jaw the lower lip, the lids their
+  // side points): the renderer adds weight x their displacement to those points, so it is
+  // taken off before the points' own FAPs are measured.
+  std::vector<int> carriers;
+  for (int k = 1; k <= fap::kNumFaps; ++k)
+    if (!fap::fap_influences(k).empty()) carriers.push_back(k);
   out.frames.reserve(track.frames.size());
   for (size_t i = 0; i < track.frames.size(); ++i) {
     const TrackedFrame& f = track.frames[i];
     fap::Frame fr;
     if (f.found) {
-      fr = fap::encode_displacements(nfp, feature_points_from_landmarks(stabilise(f.landmarks, n.landmarks)), out.fapu, eo);
+      const RelativePose rp = pose->fit(f.landmarks);
+      // Displacements are measured after the similarity of the rigid landmarks: undoing yaw and
+      // pitch through the template depths as well (NeutralPose::stabilise) was measured to
+      // cost more than it gains, because the 2D pitch estimate is noisy and the template puts
+      // the chin on the outline at depth 0, so pitch noise lands on the jaw (closed loop
+      // open_jaw r 0.75 instead of 0.93, franck open_jaw vs lip gap 0.76 instead of 0.92).
+      fap::FeaturePoints cur = feature_points_from_landmarks(stabilise(f.landmarks, n.landmarks));
+      const fap::Frame first = fap::encode_displacements(nfp, cur, out.fapu, eo);
+      for (int k : carriers) {
+        if (!first.has(k) || !obs.test(size_t(k - 1)) || first.value(k) == 0) continue;
+        const fap::Vec3 d = fap::displacement(k, first.value(k), out.fapu);
+        for (const fap::Influence& in : fap::fap_influences(k)) {
+          auto it = cur.find(in.feature_point);
+          if (it == cur.end()) continue;
+          it->second.x -= d.x * in.weight, it->second.y -= d.y * in.weight, it->second.z -= d.z * in.weight;
+        }
+      }
+      fr = fap::encode_displacements(nfp, cur, out.fapu, eo);
+      for (int k : carriers)
+        if (first.has(k)) fr.set(k, first.value(k));
       fr.mask &= obs;
-      fr.set(48, fap::encode_rotation(48, f.pose.pitch - n.pose.pitch, eo));
-      fr.set(49, fap::encode_rotation(49, f.pose.yaw - n.pose.yaw, eo));
-      fr.set(50, fap::encode_rotation(50, f.pose.roll - n.pose.roll, eo));
+      fr.set(48, fap::encode_rotation(48, rp.pitch, eo));
+      fr.set(49, fap::encode_rotation(49, rp.yaw, eo));
+      fr.set(50, fap::encode_rotation(50, rp.roll, eo));
     }
     fr.number = int64_t(i);
     out.frames.push_back(fr);

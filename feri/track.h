@@ -10,9 +10,14 @@
 // Encoding: each frame is stabilised to the neutral frame's pose (a similarity transform
 // fitted on the rigid landmarks: eye corners and nose), its landmarks become MPEG-4 feature
 // points (spec/landmark-feature-points.tsv) and fap::encode_displacements turns them into
-// FAPs; head pose (roll from the eye line, yaw and pitch from cv::solvePnP on a generic 3D
-// face) relative to the neutral frame gives FAPs 48-50. FAPs the landmarks cannot observe
-// are masked out; frames where the face was lost are masked out entirely.
+// FAPs, after the displacement that the jaw and eyelid FAPs carry onto other points
+// (spec/fap-influence.tsv) is taken off those points, so that rendering the FAPs moves each
+// point once. FAPs 48-50 come from the head pose relative to the neutral frame in the
+// renderer's weak-perspective model (NeutralPose: the rigid landmarks against the neutral
+// frame's, with the mesh template's depths). The absolute pose of each frame (roll from the
+// eye line, yaw and pitch from cv::solvePnP on a generic 3D face) serves the choice of the
+// neutral frame. FAPs the landmarks cannot observe are masked out; frames where the face
+// was lost are masked out entirely.
 #pragma once
 
 #include <array>
@@ -79,8 +84,8 @@ std::span<const int> rigid_landmarks();
 double inter_ocular(std::span<const cv::Point2f> landmarks);  // distance between the eye centres
 
 // Head pose in radians, each positive in its FAP's direction: pitch down (48), yaw to the
-// face's left (49), roll to the face's right (50). Absolute (camera frame); FAPs use the
-// difference to the neutral frame.
+// face's left (49), roll to the face's right (50). Absolute (camera frame): the choice of
+// the neutral frame uses it; FAPs 48-50 come from NeutralPose.
 struct HeadPose {
   double pitch = 0, yaw = 0, roll = 0;
 };
@@ -180,8 +185,43 @@ struct Encoded {
 // or is out of range.
 Encoded encode_track(const Track& track, int64_t neutral = -1, bool round = true);
 
-// The stabilised landmarks of frame f: its landmarks mapped into the neutral frame's pose.
+// The stabilised landmarks of frame f: its landmarks mapped into the neutral frame's pose by
+// the similarity of the rigid landmarks (image-plane motion only; see NeutralPose for yaw
+// and pitch).
 std::vector<cv::Point2f> stabilise(std::span<const cv::Point2f> frame, std::span<const cv::Point2f> neutral);
+
+// Head pose of a frame relative to the neutral frame, in the renderer's own model
+// (render::Deformer): every landmark has the mesh template's depth (inter-ocular distances
+// towards the viewer, times the neutral frame's IOD), and a frame is the neutral landmarks
+// turned by yaw and pitch through those depths (weak perspective: x cos yaw + depth sin yaw,
+// y cos pitch + depth sin pitch), rolled in the image plane, scaled and moved:
+//   p = scale R(roll) (x cos(yaw) + d sin(yaw), y cos(pitch) + d sin(pitch)) + t
+// with x, y relative to the neutral rigid landmarks' centroid, R(roll) counter-clockwise on
+// screen for positive roll. Fitted on the rigid landmarks (eye corners and nose) by
+// Gauss-Newton with Huber weights (a stray landmark does not tilt the pose). Angles are
+// positive in their FAPs' directions, so FAPs 48-50 are the angles themselves.
+struct RelativePose {
+  double pitch = 0, yaw = 0, roll = 0, scale = 1;
+  cv::Point2d t;  // image position of the neutral centroid
+};
+class NeutralPose {
+ public:
+  // Throws std::runtime_error when the mesh template (the depths) cannot be loaded.
+  explicit NeutralPose(std::span<const cv::Point2f> neutral);
+  RelativePose fit(std::span<const cv::Point2f> frame) const;
+  // Landmark i of the neutral frame moved by the pose (the model above).
+  cv::Point2f apply(const RelativePose& pose, size_t i, cv::Point2f neutral_point) const;
+  // The frame's landmarks with the pose undone (each by its own depth): the neutral frame's
+  // pose, so that the remaining displacements are the expression's. (encode_track does not
+  // use it: see there.)
+  std::vector<cv::Point2f> stabilise(std::span<const cv::Point2f> frame, const RelativePose& pose) const;
+  float depth(size_t landmark) const { return depth_[landmark]; }  // pixels
+
+ private:
+  std::vector<cv::Point2f> neutral_;
+  std::vector<float> depth_;
+  cv::Point2d centre_;
+};
 
 // ---------------------------------------------------------------------------------------
 // Output helpers

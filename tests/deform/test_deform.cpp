@@ -115,6 +115,24 @@ TEST(Deform, HeadRollTurnsTheEyeLine) {
   EXPECT_NEAR(after - before, -angle, 0.02);
 }
 
+// FAP 49 head_yaw positive is "left" (spec/faps.tsv): the head turns to the face's own left,
+// so its front (the nose tip, 9.3, the deepest vertex) moves towards the image's right (+x)
+// relative to the outline (depth 0), and the lips and eyes (in between) move less.
+TEST(Deform, HeadYawPositiveTurnsTheNoseToTheImageRight) {
+  Deformer d(face());
+  const double angle = 0.1;  // radians
+  auto out = d.deform(frame_with({{49, angle / fap::Fapu::au}}));
+  auto dx = [&](const char* fp) { return out[size_t(vertex(fp))].x - face().mesh.vertices[size_t(vertex(fp))].p.x; };
+  const double iod = face().fit.iod_px;
+  EXPECT_GT(dx("9.3") - dx("2.1"), 0.05 * iod);
+  EXPECT_GT(dx("9.3"), dx("3.7"));
+  EXPECT_GT(dx("9.3"), dx("8.1"));
+  EXPECT_NEAR(dx("2.1"), 0, 0.01 * iod);  // on the outline: depth 0
+  // Negative yaw mirrors it; pitch down (48) moves the nose tip down (+y).
+  EXPECT_LT(d.deform(frame_with({{49, -angle / fap::Fapu::au}}))[size_t(vertex("9.3"))].x - face().mesh.vertices[size_t(vertex("9.3"))].p.x, -0.05 * iod);
+  EXPECT_GT(d.deform(frame_with({{48, angle / fap::Fapu::au}}))[size_t(vertex("9.3"))].y - face().mesh.vertices[size_t(vertex("9.3"))].p.y, 0.05 * iod);
+}
+
 TEST(Composite, AllFapsZeroGivesThePhotoExactly) {
   Compositor c(face(), photo());
   Deformer d(face());
