@@ -13,6 +13,7 @@
 #include "render/video.h"
 #include "tools/atomic_output.h"
 #include "tools/commands.h"
+#include "tools/progress.h"
 
 namespace feri::tools {
 namespace {
@@ -23,42 +24,6 @@ struct TrackArgs {
   int landmark_interval = 1, batch = 1;
   double flow_weight = 0.5;
   bool no_smooth = false, quiet = false, progress = false;
-};
-
-// "[#####.....]  1234/4800 frames  210 fps  0:17 left" on standard error, redrawn in place.
-class ProgressBar {
- public:
-  explicit ProgressBar(bool on) : on_(on), t0_(std::chrono::steady_clock::now()) {}
-  void update(int64_t done, int64_t total) {
-    if (!on_) return;
-    const auto now = std::chrono::steady_clock::now();
-    if (done != total && now - last_ < std::chrono::milliseconds(100)) return;
-    last_ = now;
-    const double s = std::chrono::duration<double>(now - t0_).count();
-    const double fps = s > 0 ? double(done) / s : 0;
-    char line[160];
-    if (total > 0) {
-      constexpr int kWidth = 30;
-      const int fill = int(std::min<int64_t>(kWidth, done * kWidth / total));
-      std::string bar(size_t(fill), '#');
-      bar.append(size_t(kWidth - fill), '.');
-      const double left = fps > 0 ? double(total - done) / fps : 0;
-      std::snprintf(line, sizeof line, "\r[%s] %lld/%lld frames  %.0f fps  %d:%02d left ", bar.c_str(),
-                    static_cast<long long>(done), static_cast<long long>(total), fps, int(left) / 60, int(left) % 60);
-    } else {
-      std::snprintf(line, sizeof line, "\r%lld frames  %.0f fps ", static_cast<long long>(done), fps);
-    }
-    std::fputs(line, stderr);
-    drawn_ = true;
-  }
-  void end() {
-    if (drawn_) std::fputs("\n", stderr);
-    drawn_ = false;
-  }
-
- private:
-  bool on_, drawn_ = false;
-  std::chrono::steady_clock::time_point t0_, last_{};
 };
 
 int run_track(const TrackArgs& a) {
