@@ -238,6 +238,35 @@ void BM_FaceDeformComposite(benchmark::State& state) {
 }
 BENCHMARK(BM_FaceDeformComposite)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// x264 alone on the same fitted-face frames, rendered beforehand: the fair baseline for
+// BM_FaceRenderAndEncode (the encoder's speed depends on the content).
+void BM_FaceEncodeOnly(benchmark::State& state) {
+  const FaceScene& s = face_scene();
+  feri::render::Deformer def(s.model);
+  feri::render::Compositor comp(s.model, s.photo);
+  std::vector<cv::Mat> rendered(kFrames);
+  std::vector<cv::Point2f> pts;
+  for (int i = 0; i < kFrames; ++i) {
+    def.deform(s.frames[size_t(i)], pts);
+    comp.render(pts, s.frames[size_t(i)], rendered[size_t(i)]);
+    rendered[size_t(i)] = rendered[size_t(i)].clone();
+  }
+  const std::string path = temp_mp4();
+  int64_t n = 0;
+  for (auto _ : state) {
+    feri::render::VideoOptions o;
+    o.preset = kPreset;
+    o.rate = {25, 1};
+    auto v = feri::render::open_video(path, s.photo.size(), o);
+    for (int i = 0; i < kEncodeFrames; ++i) v->write(rendered[size_t(i % kFrames)]);
+    v->finish();
+    n += kEncodeFrames;
+  }
+  std::filesystem::remove(path);
+  set_fps(state, n);
+}
+BENCHMARK(BM_FaceEncodeOnly)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
+
 // The render loop of `feri render` on the fitted face, into H.264 at the same preset as BM_EncodeOnly.
 void BM_FaceRenderAndEncode(benchmark::State& state) {
   const FaceScene& s = face_scene();
@@ -308,15 +337,17 @@ int main(int argc, char** argv) {
     std::printf("  x264 (%s) encode only: %.0f, warp + encode: %.0f = %.0f%% of encode only\n", kPreset, enc, e2e,
                 100 * e2e / enc);
   const double fbase = get("BM_FaceBaselinePerTriangle"), fcomp = get("BM_FaceDeformComposite/threads:2"),
-               fcomp1 = get("BM_FaceDeformComposite/threads:1"), fe2e = get("BM_FaceRenderAndEncode");
+               fcomp1 = get("BM_FaceDeformComposite/threads:1"), fe2e = get("BM_FaceRenderAndEncode"),
+               fenc = get("BM_FaceEncodeOnly");
   if (fbase > 0) {
     std::printf("fitted default face (%zu triangles):\n", face_scene().tris.size());
     std::printf("  baseline per-triangle warpAffine+mask: %8.0f\n", fbase);
     std::printf("  deform + composite, 2 threads:         %8.0f  = %.1fx baseline (1 thread: %.0f)\n", fcomp,
                 fcomp / fbase, fcomp1);
   }
-  if (enc > 0 && fe2e > 0)
-    std::printf("  deform + composite + x264 (%s): %.0f = %.0f%% of encode only\n", kPreset, fe2e, 100 * fe2e / enc);
+  if (fenc > 0 && fe2e > 0)
+    std::printf("  x264 (%s) on these frames alone: %.0f, deform + composite + x264: %.0f = %.0f%% of encode only\n",
+                kPreset, fenc, fe2e, 100 * fe2e / fenc);
   benchmark::Shutdown();
   return 0;
 }
