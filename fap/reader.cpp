@@ -74,14 +74,19 @@ struct Reader::Impl {
   }
 
   // --- diagnostics -------------------------------------------------------------------
-  [[noreturn]] void fail(const char* code, std::string msg, const char* at = nullptr, int64_t line = -1) {
+  // A diagnostic at `at` on the current line, or about line `line` as a whole.
+  Diagnostic diagnostic(const char* code, std::string msg, const char* at, int64_t line) const {
     Diagnostic d;
     d.file = file;
     d.line = line >= 0 ? line : line_no;
     d.column = (at && line_begin && line < 0) ? (at - line_begin) + 1 : 0;
     d.code = code;
     d.message = std::move(msg);
-    throw ParseError(std::move(d));
+    return d;
+  }
+
+  [[noreturn]] void fail(const char* code, std::string msg, const char* at = nullptr, int64_t line = -1) {
+    throw ParseError(diagnostic(code, std::move(msg), at, line));
   }
 
   // A tolerated deviation: a warning (lenient) or an error (strict).
@@ -92,12 +97,7 @@ struct Reader::Impl {
     ++warnings;
     int n = ++warn_count[code];
     if (n > kMaxWarningsPerCode) return;
-    Diagnostic d;
-    d.file = file;
-    d.line = line >= 0 ? line : line_no;
-    d.column = (at && line_begin && line < 0) ? (at - line_begin) + 1 : 0;
-    d.code = c;
-    d.message = std::move(msg);
+    Diagnostic d = diagnostic(c, std::move(msg), at, line);
     if (n == kMaxWarningsPerCode) d.message += " (further warnings like this are counted, not shown)";
     if (opt.on_warning)
       opt.on_warning(d);
