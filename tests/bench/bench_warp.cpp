@@ -23,6 +23,7 @@
 #include <cstdio>
 #include <optional>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <string>
 #include <unistd.h>
@@ -126,25 +127,30 @@ std::string temp_mp4() {
 
 constexpr int kEncodeFrames = 150;
 
-// x264 alone on frames rendered beforehand.
-void BM_EncodeOnly(benchmark::State& state) {
-  const Scene& s = scene();
-  feri::render::Warper w;
-  std::vector<cv::Mat> rendered(kFrames);
-  for (int i = 0; i < kFrames; ++i) w.warp(s.photo, s.mesh.pts, s.face[i], s.mesh.tris, rendered[i]);
+// Encodes kEncodeFrames frames, produced by `frame(i)`, into an H.264 file per iteration.
+void encode_frames(benchmark::State& state, cv::Size size, const std::function<const cv::Mat&(int)>& frame) {
   const std::string path = temp_mp4();
   int64_t n = 0;
   for (auto _ : state) {
     feri::render::VideoOptions o;
     o.preset = kPreset;
     o.rate = {25, 1};
-    auto v = feri::render::open_video(path, s.photo.size(), o);
-    for (int i = 0; i < kEncodeFrames; ++i) v->write(rendered[i % kFrames]);
+    auto v = feri::render::open_video(path, size, o);
+    for (int i = 0; i < kEncodeFrames; ++i) v->write(frame(i));
     v->finish();
     n += kEncodeFrames;
   }
   std::filesystem::remove(path);
   set_fps(state, n);
+}
+
+// x264 alone on frames rendered beforehand.
+void BM_EncodeOnly(benchmark::State& state) {
+  const Scene& s = scene();
+  feri::render::Warper w;
+  std::vector<cv::Mat> rendered(kFrames);
+  for (int i = 0; i < kFrames; ++i) w.warp(s.photo, s.mesh.pts, s.face[i], s.mesh.tris, rendered[i]);
+  encode_frames(state, s.photo.size(), [&](int i) -> const cv::Mat& { return rendered[i % kFrames]; });
 }
 BENCHMARK(BM_EncodeOnly)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 
@@ -153,22 +159,10 @@ void BM_WarpAndEncode(benchmark::State& state) {
   const Scene& s = scene();
   feri::render::Warper w;
   cv::Mat frame;
-  const std::string path = temp_mp4();
-  int64_t n = 0;
-  for (auto _ : state) {
-    feri::render::VideoOptions o;
-    o.preset = kPreset;
-    o.rate = {25, 1};
-    auto v = feri::render::open_video(path, s.photo.size(), o);
-    for (int i = 0; i < kEncodeFrames; ++i) {
-      w.warp(s.photo, s.mesh.pts, s.face[i % kFrames], s.mesh.tris, frame);
-      v->write(frame);
-    }
-    v->finish();
-    n += kEncodeFrames;
-  }
-  std::filesystem::remove(path);
-  set_fps(state, n);
+  encode_frames(state, s.photo.size(), [&](int i) -> const cv::Mat& {
+    w.warp(s.photo, s.mesh.pts, s.face[i % kFrames], s.mesh.tris, frame);
+    return frame;
+  });
 }
 BENCHMARK(BM_WarpAndEncode)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 
@@ -251,19 +245,7 @@ void BM_FaceEncodeOnly(benchmark::State& state) {
     comp.render(pts, s.frames[size_t(i)], rendered[size_t(i)]);
     rendered[size_t(i)] = rendered[size_t(i)].clone();
   }
-  const std::string path = temp_mp4();
-  int64_t n = 0;
-  for (auto _ : state) {
-    feri::render::VideoOptions o;
-    o.preset = kPreset;
-    o.rate = {25, 1};
-    auto v = feri::render::open_video(path, s.photo.size(), o);
-    for (int i = 0; i < kEncodeFrames; ++i) v->write(rendered[size_t(i % kFrames)]);
-    v->finish();
-    n += kEncodeFrames;
-  }
-  std::filesystem::remove(path);
-  set_fps(state, n);
+  encode_frames(state, s.photo.size(), [&](int i) -> const cv::Mat& { return rendered[size_t(i % kFrames)]; });
 }
 BENCHMARK(BM_FaceEncodeOnly)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 
@@ -274,24 +256,12 @@ void BM_FaceRenderAndEncode(benchmark::State& state) {
   feri::render::Compositor comp(s.model, s.photo);
   std::vector<cv::Point2f> pts;
   cv::Mat frame;
-  const std::string path = temp_mp4();
-  int64_t n = 0;
-  for (auto _ : state) {
-    feri::render::VideoOptions o;
-    o.preset = kPreset;
-    o.rate = {25, 1};
-    auto v = feri::render::open_video(path, s.photo.size(), o);
-    for (int i = 0; i < kEncodeFrames; ++i) {
-      const fap::Frame& f = s.frames[size_t(i % kFrames)];
-      def.deform(f, pts);
-      comp.render(pts, f, frame);
-      v->write(frame);
-    }
-    v->finish();
-    n += kEncodeFrames;
-  }
-  std::filesystem::remove(path);
-  set_fps(state, n);
+  encode_frames(state, s.photo.size(), [&](int i) -> const cv::Mat& {
+    const fap::Frame& f = s.frames[size_t(i % kFrames)];
+    def.deform(f, pts);
+    comp.render(pts, f, frame);
+    return frame;
+  });
 }
 BENCHMARK(BM_FaceRenderAndEncode)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 
