@@ -362,10 +362,11 @@ SyntheticRun SyntheticPerformer::train(const RatioOptions& ratio) {
     cv::warpAffine(truth_shading(*sy_, f.b, f.s), T, cv::Mat(canon), model.canonical, cv::INTER_AREA, cv::BORDER_REPLICATE);
     trainer.extractor().feri(img, identity, mesh_curves(face.mesh, d), E);
     if (i == 0 && std::getenv("FERI_TEST_DEBUG")) {  // ratio images as PNG (0.5..1.5)
-      cv::imwrite("/tmp/feri_dbg_img.png", img);
-      cv::imwrite("/tmp/feri_dbg_pred.png", (R - 0.5) * 255);
-      cv::imwrite("/tmp/feri_dbg_truth.png", (T - 0.5) * 255);
-      cv::imwrite("/tmp/feri_dbg_ext.png", (E - 0.5) * 255);
+      const std::string tag = std::string("/tmp/feri_dbg_") + (ratio.align ? "aligned_" : "stabilised_");
+      cv::imwrite(tag + "img.png", img);
+      cv::imwrite(tag + "pred.png", (R - 0.5) * 255);
+      cv::imwrite(tag + "truth.png", (T - 0.5) * 255);
+      cv::imwrite(tag + "ext.png", (E - 0.5) * 255);
     }
     const Eigen::VectorXf rp = model.vectorise(R), tp = model.vectorise(T), ep = model.vectorise(E);
     pred.insert(pred.end(), rp.data(), rp.data() + rp.size());
