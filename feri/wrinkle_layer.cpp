@@ -9,7 +9,10 @@
 #include <numbers>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
-#if defined(__SSE2__)
+#if defined(__x86_64__)
+#include <immintrin.h>
+#define FERI_AVX2 1
+#elif defined(__SSE2__)
 #include <emmintrin.h>
 #endif
 
@@ -63,6 +66,152 @@ void for_each_mapped_span(std::span<const cv::Point2f> dst, std::span<const cv::
 
 }  // namespace
 
+namespace {
+
+// sample_bilinear (ratio_image.h) for a point that needs no clamping: the same arithmetic.
+inline float bilinear_inside(const float* r0, size_t stride, float u, float v) {
+  const int xi = int(u), yi = int(v);
+  const float fx = u - float(xi), fy = v - float(yi);
+  const float* a = r0 + size_t(yi) * stride + size_t(xi);
+  const float* b = a + stride;
+  const float top = a[0] + fx * (a[1] - a[0]), bottom = b[0] + fx * (b[1] - b[0]);
+  return top + fy * (bottom - top);
+}
+
+// q = p * r per channel (p == q in the frame path).
+inline void multiply_pixel(const uchar* p, uchar* q, float r) {
+  q[0] = cv::saturate_cast<uchar>(float(p[0]) * r);
+  q[1] = cv::saturate_cast<uchar>(float(p[1]) * r);
+  q[2] = cv::saturate_cast<uchar>(float(p[2]) * r);
+}
+
+#if defined(__SSE2__)
+// Four pixels of a span at once (SSE2, the x86-64 baseline): the bilinear samples and the
+// multiply with the scalar path's operations in the same order (cvtps rounds to nearest even
+// as cvRound does; the two packs saturate as saturate_cast<uchar> does). Lanes in `keep`
+// (pixels outside W, or past the span's end) get the factor 1, which leaves them as they are.
+inline void multiply4(uchar* q, __m128 keep, const float* r0, float stride, __m128 U, __m128 V) {
+  const __m128i XI = _mm_cvttps_epi32(U), YI = _mm_cvttps_epi32(V);  // >= 0: truncation is int()
+  const __m128 XF = _mm_cvtepi32_ps(XI), YF = _mm_cvtepi32_ps(YI);
+  const __m128 FX = _mm_sub_ps(U, XF), FY = _mm_sub_ps(V, YF);
+  // Lane i's top-left sample index y * stride + x, exact in float (R has < 2^24 pixels).
+  const __m128i I = _mm_cvttps_epi32(_mm_add_ps(_mm_mul_ps(YF, _mm_set1_ps(stride)), XF));
+  const float* p0 = r0 + _mm_cvtsi128_si32(I);
+  const float* p1 = r0 + _mm_cvtsi128_si32(_mm_shuffle_epi32(I, 1));
+  const float* p2 = r0 + _mm_cvtsi128_si32(_mm_shuffle_epi32(I, 2));
+  const float* p3 = r0 + _mm_cvtsi128_si32(_mm_shuffle_epi32(I, 3));
+  const size_t st = size_t(stride);
+  // Each lane's two horizontal neighbours in one 8-byte load per row (built in registers: a
+  // 16-byte load of four separate stores would stall on store forwarding).
+  auto pair = [](const float* a) { return _mm_castsi128_ps(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(a))); };
+  const __m128 t01 = _mm_movelh_ps(pair(p0), pair(p1)), t23 = _mm_movelh_ps(pair(p2), pair(p3));
+  const __m128 b01 = _mm_movelh_ps(pair(p0 + st), pair(p1 + st)), b23 = _mm_movelh_ps(pair(p2 + st), pair(p3 + st));
+  const __m128 A0 = _mm_shuffle_ps(t01, t23, _MM_SHUFFLE(2, 0, 2, 0)), A1 = _mm_shuffle_ps(t01, t23, _MM_SHUFFLE(3, 1, 3, 1));
+  const __m128 B0 = _mm_shuffle_ps(b01, b23, _MM_SHUFFLE(2, 0, 2, 0)), B1 = _mm_shuffle_ps(b01, b23, _MM_SHUFFLE(3, 1, 3, 1));
+  const __m128 top = _mm_add_ps(A0, _mm_mul_ps(FX, _mm_sub_ps(A1, A0)));
+  const __m128 bottom = _mm_add_ps(B0, _mm_mul_ps(FX, _mm_sub_ps(B1, B0)));
+  __m128 R = _mm_add_ps(top, _mm_mul_ps(FY, _mm_sub_ps(bottom, top)));
+  R = _mm_or_ps(_mm_andnot_ps(keep, R), _mm_and_ps(keep, _mm_set1_ps(1.0f)));
+  const __m128i zero = _mm_setzero_si128();
+  int tail;
+  std::memcpy(&tail, q + 8, 4);
+  const __m128i p8 = _mm_unpacklo_epi64(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(q)), _mm_cvtsi32_si128(tail));
+  const __m128i lo = _mm_unpacklo_epi8(p8, zero), hi = _mm_unpackhi_epi8(p8, zero);
+  const __m128 c0 = _mm_cvtepi32_ps(_mm_unpacklo_epi16(lo, zero)), c1 = _mm_cvtepi32_ps(_mm_unpackhi_epi16(lo, zero));
+  const __m128 c2 = _mm_cvtepi32_ps(_mm_unpacklo_epi16(hi, zero));
+  // Channel factors: r0 r0 r0 r1 | r1 r1 r2 r2 | r2 r3 r3 r3.
+  const __m128 f0 = _mm_shuffle_ps(R, R, _MM_SHUFFLE(1, 0, 0, 0)), f1 = _mm_shuffle_ps(R, R, _MM_SHUFFLE(2, 2, 1, 1));
+  const __m128 f2 = _mm_shuffle_ps(R, R, _MM_SHUFFLE(3, 3, 3, 2));
+  const __m128i i0 = _mm_cvtps_epi32(_mm_mul_ps(c0, f0)), i1 = _mm_cvtps_epi32(_mm_mul_ps(c1, f1));
+  const __m128i i2 = _mm_cvtps_epi32(_mm_mul_ps(c2, f2));
+  const __m128i out = _mm_packus_epi16(_mm_packs_epi32(i0, i1), _mm_packs_epi32(i2, zero));
+  _mm_storel_epi64(reinterpret_cast<__m128i*>(q), out);
+  tail = _mm_cvtsi128_si32(_mm_srli_si128(out, 8));
+  std::memcpy(q + 8, &tail, 4);
+}
+
+// Lanes whose mask byte is 0 (outside W) or whose index is >= n (past the span).
+inline __m128 keep_lanes(const uchar* w, int n) {
+  int wm;
+  std::memcpy(&wm, w, 4);
+  const __m128i zero = _mm_setzero_si128();
+  const __m128i out_w = _mm_cmpeq_epi32(_mm_unpacklo_epi16(_mm_unpacklo_epi8(_mm_cvtsi32_si128(wm), zero), zero), zero);
+  const __m128i past = _mm_cmpgt_epi32(_mm_setr_epi32(1, 2, 3, 4), _mm_set1_epi32(n));
+  return _mm_castsi128_ps(_mm_or_si128(out_w, past));
+}
+#endif
+
+#if defined(FERI_AVX2)
+// The render path's two per-frame loops in AVX2, called only when the CPU has it (GCC and
+// Clang compile these functions alone for it). photo_run_avx2 does sample_bilinear's and
+// multiply_pixel's arithmetic in their order (no FMA: it would round differently);
+// rebuild_avx2 sums in another order than Eigen's, so R may differ in the last bit.
+
+// out = base + basis * c: n rows, m columns (column-major), 32 rows at a time in registers.
+__attribute__((target("avx2"))) void rebuild_avx2(const float* base, const float* basis, size_t n, const float* c, size_t m,
+                                                  float* out) {
+  size_t i = 0;
+  for (; i + 32 <= n; i += 32) {
+    __m256 a0 = _mm256_setzero_ps(), a1 = a0, a2 = a0, a3 = a0;
+    for (size_t k = 0; k < m; ++k) {
+      const float* col = basis + k * n + i;
+      const __m256 ck = _mm256_set1_ps(c[k]);
+      a0 = _mm256_add_ps(a0, _mm256_mul_ps(_mm256_loadu_ps(col), ck));
+      a1 = _mm256_add_ps(a1, _mm256_mul_ps(_mm256_loadu_ps(col + 8), ck));
+      a2 = _mm256_add_ps(a2, _mm256_mul_ps(_mm256_loadu_ps(col + 16), ck));
+      a3 = _mm256_add_ps(a3, _mm256_mul_ps(_mm256_loadu_ps(col + 24), ck));
+    }
+    _mm256_storeu_ps(out + i, _mm256_add_ps(a0, _mm256_loadu_ps(base + i)));
+    _mm256_storeu_ps(out + i + 8, _mm256_add_ps(a1, _mm256_loadu_ps(base + i + 8)));
+    _mm256_storeu_ps(out + i + 16, _mm256_add_ps(a2, _mm256_loadu_ps(base + i + 16)));
+    _mm256_storeu_ps(out + i + 24, _mm256_add_ps(a3, _mm256_loadu_ps(base + i + 24)));
+  }
+  for (; i < n; ++i) {
+    float a = 0;
+    for (size_t k = 0; k < m; ++k) a += basis[k * n + i] * c[k];
+    out[i] = a + base[i];
+  }
+}
+
+// 8 bytes times their factors (R permuted by f), rounded as cvRound, as 8 int16.
+__attribute__((target("avx2"))) inline __m128i channels_avx2(const uchar* bytes, __m256 R, __m256i f) {
+  const __m256 c = _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(bytes))));
+  const __m256i o = _mm256_cvtps_epi32(_mm256_mul_ps(c, _mm256_permutevar8x32_ps(R, f)));
+  return _mm_packs_epi32(_mm256_castsi256_si128(o), _mm256_extracti128_si256(o, 1));
+}
+
+// q = p * R for the first pixels of a run, eight at a time: R (w x h, continuous) sampled as
+// sample_bilinear samples it at (u[j], v[j]), already clamped to R. Returns how many pixels
+// it did (a multiple of 8); the caller does the rest.
+__attribute__((target("avx2"))) int photo_run_avx2(const uchar* p, uchar* q, int count, const float* r0, int w, int h,
+                                                   const float* u, const float* v) {
+  const __m256i S = _mm256_set1_epi32(w), xmax = _mm256_set1_epi32(w - 2), ymax = _mm256_set1_epi32(h - 2);
+  // Each channel's factor: pixel j's R for bytes 3j..3j+2 of the 24.
+  const __m256i f0 = _mm256_setr_epi32(0, 0, 0, 1, 1, 1, 2, 2), f1 = _mm256_setr_epi32(2, 3, 3, 3, 4, 4, 4, 5),
+                f2 = _mm256_setr_epi32(5, 5, 6, 6, 6, 7, 7, 7);
+  int i = 0;
+  for (; i + 8 <= count; i += 8) {
+    const __m256 U = _mm256_loadu_ps(u + i), V = _mm256_loadu_ps(v + i);
+    // >= 0: truncation is int(); the last column and row read their neighbours' cell.
+    const __m256i XI = _mm256_min_epi32(_mm256_cvttps_epi32(U), xmax), YI = _mm256_min_epi32(_mm256_cvttps_epi32(V), ymax);
+    const __m256 FX = _mm256_sub_ps(U, _mm256_cvtepi32_ps(XI)), FY = _mm256_sub_ps(V, _mm256_cvtepi32_ps(YI));
+    const __m256i I = _mm256_add_epi32(_mm256_mullo_epi32(YI, S), XI);
+    const __m256 A0 = _mm256_i32gather_ps(r0, I, 4), A1 = _mm256_i32gather_ps(r0 + 1, I, 4);
+    const __m256 B0 = _mm256_i32gather_ps(r0 + w, I, 4), B1 = _mm256_i32gather_ps(r0 + w + 1, I, 4);
+    const __m256 top = _mm256_add_ps(A0, _mm256_mul_ps(FX, _mm256_sub_ps(A1, A0)));
+    const __m256 bottom = _mm256_add_ps(B0, _mm256_mul_ps(FX, _mm256_sub_ps(B1, B0)));
+    const __m256 R = _mm256_add_ps(top, _mm256_mul_ps(FY, _mm256_sub_ps(bottom, top)));
+    const uchar* b = p + 3 * i;
+    const __m128i w0 = channels_avx2(b, R, f0), w1 = channels_avx2(b + 8, R, f1), w2 = channels_avx2(b + 16, R, f2);
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(q + 3 * i), _mm_packus_epi16(w0, w1));
+    _mm_storel_epi64(reinterpret_cast<__m128i*>(q + 3 * i + 16), _mm_packus_epi16(w2, w2));
+  }
+  return i;
+}
+#endif
+
+}  // namespace
+
 
 WrinkleLayer::~WrinkleLayer() = default;
 
@@ -73,6 +222,9 @@ WrinkleLayer::WrinkleLayer(std::shared_ptr<const WrinkleModel> model, const rend
       mesh_(&target.mesh),
       opt_(o),
       svr_(model_->svr) {
+#if defined(FERI_AVX2)
+  avx2_ = o.avx2 && __builtin_cpu_supports("avx2");
+#endif
   if (model_->mesh.size() != target.mesh.vertices.size())
     throw std::invalid_argument("wrinkle layer: the model's canonical mesh has " + std::to_string(model_->mesh.size()) +
                                 " vertices but the face has " + std::to_string(target.mesh.vertices.size()) +
@@ -160,53 +312,31 @@ WrinkleLayer::WrinkleLayer(std::shared_ptr<const WrinkleModel> model, const rend
     sin_.push_back(std::sin(kTwoPi * i / kMaskSamples));
   }
 
-  // apply_to_photo: the rest mesh's W and where each of its pixels reads R (clamped as
-  // sample_bilinear clamps), through the triangles that reach the support.
+  // apply_to_photo: the rest mesh's W pixel by pixel, with its place in R.
   photo_size_ = {target.photo.width, target.photo.height};
   std::vector<cv::Point2f> rest;
   for (const auto& v : target.mesh.vertices) rest.push_back(v.p);
-  const cv::Rect frame({0, 0}, photo_size_);
   const cv::Rect box = region(rest, photo_size_);
-  for_each_mapped_pixel(rest, m.mesh, tris_, box & frame, [&](int x, int y, float u, float v) {
-    if (!w_.at<uchar>(y - box.y, x - box.x)) return;
-    u = std::clamp(u, 0.0f, float(cs.width - 1));
-    v = std::clamp(v, 0.0f, float(cs.height - 1));
-    const int x0 = std::clamp(int(u), 0, cs.width - 2), y0 = std::clamp(int(v), 0, cs.height - 2);
-    photo_samples_.push_back({y * photo_size_.width + x, y0 * cs.width + x0, u - float(x0), v - float(y0)});
+  struct Sample {
+    int pixel;
+    float u, v;
+  };
+  std::vector<Sample> samples;
+  for_each_mapped_pixel(rest, m.mesh, tris_, box, [&](int x, int y, float u, float v) {
+    if (w_.at<uchar>(y - box.y, x - box.x))
+      samples.push_back({y * photo_size_.width + x, std::clamp(u, 0.0f, float(cs.width - 1)), std::clamp(v, 0.0f, float(cs.height - 1))});
   });
-  // In memory order: the per-frame loop then streams through the photo and R.
-  std::sort(photo_samples_.begin(), photo_samples_.end(), [](const Sample& a, const Sample& b) { return a.pixel < b.pixel; });
-}
-
-void WrinkleLayer::apply_to_photo(const cv::Mat& photo, cv::Mat& source, const fap::Frame& f) {
-  if (photo.type() != CV_8UC3 || photo.size() != photo_size_ || source.size() != photo_size_ || source.type() != CV_8UC3 ||
-      !photo.isContinuous() || !source.isContinuous())
-    throw std::invalid_argument("wrinkle layer: the photo and its source copy must be the target's 8-bit BGR size");
-  ratio(f);
-  const float* r = r_.ptr<float>(0);
-  const int w = r_.cols;
-  const uchar* in = photo.ptr<uchar>(0);
-  uchar* out = source.ptr<uchar>(0);
-  for (const Sample& s : photo_samples_) {
-    const float* t = r + s.tap;
-    const float a = t[0] + s.fx * (t[1] - t[0]), b = t[w] + s.fx * (t[w + 1] - t[w]);
-    // R in 16.16 fixed point (R < 2^15): the three channels in integer arithmetic, rounded.
-    const int k = int((a + s.fy * (b - a)) * 65536.0f + 0.5f);
-    const uchar* p = in + 3 * size_t(s.pixel);
-    uchar* q = out + 3 * size_t(s.pixel);
-    for (int c = 0; c < 3; ++c) q[c] = uchar(std::min(255, (int(p[c]) * k + 32768) >> 16));
+  // In memory order, as runs of consecutive pixels: the per-frame loop streams through them.
+  std::sort(samples.begin(), samples.end(), [](const Sample& a, const Sample& b) { return a.pixel < b.pixel; });
+  for (const Sample& p : samples) {
+    if (photo_runs_.empty() || photo_runs_.back().start + photo_runs_.back().count != p.pixel)
+      photo_runs_.push_back({p.pixel, 0, photo_u_.size()});
+    ++photo_runs_.back().count;
+    photo_u_.push_back(p.u);
+    photo_v_.push_back(p.v);
   }
 }
 
-render::SourceLayer WrinkleLayer::source_layer() {
-  return [this](const cv::Mat& photo, cv::Mat& source, const fap::Frame& f) { apply_to_photo(photo, source, f); };
-}
-
-render::SourceLayer make_wrinkle_source_layer(std::shared_ptr<const WrinkleModel> model, const render::FaceModel& target,
-                                              const WrinkleOptions& o) {
-  auto l = std::make_shared<WrinkleLayer>(std::move(model), target, o);
-  return [l](const cv::Mat& photo, cv::Mat& source, const fap::Frame& f) { l->apply_to_photo(photo, source, f); };
-}
 
 void WrinkleLayer::ratio(const fap::Frame& f) {
   if (opt_.mean_only)
@@ -216,8 +346,15 @@ void WrinkleLayer::ratio(const fap::Frame& f) {
     model_->norm.apply(fap_vector(f), x);
     svr_.predict(x, coef_.data());
   }
-  values_.noalias() = basis_ * Eigen::Map<const Eigen::VectorXf>(coef_.data(), Eigen::Index(coef_.size()));
-  values_ += base_;
+#if defined(FERI_AVX2)
+  if (avx2_)
+    rebuild_avx2(base_.data(), basis_.data(), size_t(base_.size()), coef_.data(), coef_.size(), values_.data());
+  else
+#endif
+  {
+    values_.noalias() = basis_ * Eigen::Map<const Eigen::VectorXf>(coef_.data(), Eigen::Index(coef_.size()));
+    values_ += base_;
+  }
   float* r = r_.ptr<float>(0);
   const size_t n = support_.size();
   if (opt_.strength != 1.0f)
@@ -261,81 +398,38 @@ cv::Rect WrinkleLayer::region(const std::vector<cv::Point2f>& deformed, cv::Size
   return box;
 }
 
-namespace {
 
-// sample_bilinear (ratio_image.h) for a point that needs no clamping: the same arithmetic.
-inline float bilinear_inside(const float* r0, size_t stride, float u, float v) {
-  const int xi = int(u), yi = int(v);
-  const float fx = u - float(xi), fy = v - float(yi);
-  const float* a = r0 + size_t(yi) * stride + size_t(xi);
-  const float* b = a + stride;
-  const float top = a[0] + fx * (a[1] - a[0]), bottom = b[0] + fx * (b[1] - b[0]);
-  return top + fy * (bottom - top);
-}
-
-inline void multiply_pixel(uchar* q, float r) {
-  q[0] = cv::saturate_cast<uchar>(float(q[0]) * r);
-  q[1] = cv::saturate_cast<uchar>(float(q[1]) * r);
-  q[2] = cv::saturate_cast<uchar>(float(q[2]) * r);
-}
-
-#if defined(__SSE2__)
-// Four pixels of a span at once (SSE2, the x86-64 baseline): the bilinear samples and the
-// multiply with the scalar path's operations in the same order (cvtps rounds to nearest even
-// as cvRound does; the two packs saturate as saturate_cast<uchar> does). Lanes in `keep`
-// (pixels outside W, or past the span's end) get the factor 1, which leaves them as they are.
-inline void multiply4(uchar* q, __m128 keep, const float* r0, float stride, __m128 U, __m128 V) {
-  const __m128i XI = _mm_cvttps_epi32(U), YI = _mm_cvttps_epi32(V);  // >= 0: truncation is int()
-  const __m128 XF = _mm_cvtepi32_ps(XI), YF = _mm_cvtepi32_ps(YI);
-  const __m128 FX = _mm_sub_ps(U, XF), FY = _mm_sub_ps(V, YF);
-  // Lane i's top-left sample index y * stride + x, exact in float (R has < 2^24 pixels).
-  const __m128i I = _mm_cvttps_epi32(_mm_add_ps(_mm_mul_ps(YF, _mm_set1_ps(stride)), XF));
-  const float* p0 = r0 + _mm_cvtsi128_si32(I);
-  const float* p1 = r0 + _mm_cvtsi128_si32(_mm_shuffle_epi32(I, 1));
-  const float* p2 = r0 + _mm_cvtsi128_si32(_mm_shuffle_epi32(I, 2));
-  const float* p3 = r0 + _mm_cvtsi128_si32(_mm_shuffle_epi32(I, 3));
-  const size_t st = size_t(stride);
-  // Each lane's two horizontal neighbours in one 8-byte load per row (built in registers: a
-  // 16-byte load of four separate stores would stall on store forwarding).
-  auto pair = [](const float* a) { return _mm_castsi128_ps(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(a))); };
-  const __m128 t01 = _mm_movelh_ps(pair(p0), pair(p1)), t23 = _mm_movelh_ps(pair(p2), pair(p3));
-  const __m128 b01 = _mm_movelh_ps(pair(p0 + st), pair(p1 + st)), b23 = _mm_movelh_ps(pair(p2 + st), pair(p3 + st));
-  const __m128 A0 = _mm_shuffle_ps(t01, t23, _MM_SHUFFLE(2, 0, 2, 0)), A1 = _mm_shuffle_ps(t01, t23, _MM_SHUFFLE(3, 1, 3, 1));
-  const __m128 B0 = _mm_shuffle_ps(b01, b23, _MM_SHUFFLE(2, 0, 2, 0)), B1 = _mm_shuffle_ps(b01, b23, _MM_SHUFFLE(3, 1, 3, 1));
-  const __m128 top = _mm_add_ps(A0, _mm_mul_ps(FX, _mm_sub_ps(A1, A0)));
-  const __m128 bottom = _mm_add_ps(B0, _mm_mul_ps(FX, _mm_sub_ps(B1, B0)));
-  __m128 R = _mm_add_ps(top, _mm_mul_ps(FY, _mm_sub_ps(bottom, top)));
-  R = _mm_or_ps(_mm_andnot_ps(keep, R), _mm_and_ps(keep, _mm_set1_ps(1.0f)));
-  const __m128i zero = _mm_setzero_si128();
-  int tail;
-  std::memcpy(&tail, q + 8, 4);
-  const __m128i p8 = _mm_unpacklo_epi64(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(q)), _mm_cvtsi32_si128(tail));
-  const __m128i lo = _mm_unpacklo_epi8(p8, zero), hi = _mm_unpackhi_epi8(p8, zero);
-  const __m128 c0 = _mm_cvtepi32_ps(_mm_unpacklo_epi16(lo, zero)), c1 = _mm_cvtepi32_ps(_mm_unpackhi_epi16(lo, zero));
-  const __m128 c2 = _mm_cvtepi32_ps(_mm_unpacklo_epi16(hi, zero));
-  // Channel factors: r0 r0 r0 r1 | r1 r1 r2 r2 | r2 r3 r3 r3.
-  const __m128 f0 = _mm_shuffle_ps(R, R, _MM_SHUFFLE(1, 0, 0, 0)), f1 = _mm_shuffle_ps(R, R, _MM_SHUFFLE(2, 2, 1, 1));
-  const __m128 f2 = _mm_shuffle_ps(R, R, _MM_SHUFFLE(3, 3, 3, 2));
-  const __m128i i0 = _mm_cvtps_epi32(_mm_mul_ps(c0, f0)), i1 = _mm_cvtps_epi32(_mm_mul_ps(c1, f1));
-  const __m128i i2 = _mm_cvtps_epi32(_mm_mul_ps(c2, f2));
-  const __m128i out = _mm_packus_epi16(_mm_packs_epi32(i0, i1), _mm_packs_epi32(i2, zero));
-  _mm_storel_epi64(reinterpret_cast<__m128i*>(q), out);
-  tail = _mm_cvtsi128_si32(_mm_srli_si128(out, 8));
-  std::memcpy(q + 8, &tail, 4);
-}
-
-// Lanes whose mask byte is 0 (outside W) or whose index is >= n (past the span).
-inline __m128 keep_lanes(const uchar* w, int n) {
-  int wm;
-  std::memcpy(&wm, w, 4);
-  const __m128i zero = _mm_setzero_si128();
-  const __m128i out_w = _mm_cmpeq_epi32(_mm_unpacklo_epi16(_mm_unpacklo_epi8(_mm_cvtsi32_si128(wm), zero), zero), zero);
-  const __m128i past = _mm_cmpgt_epi32(_mm_setr_epi32(1, 2, 3, 4), _mm_set1_epi32(n));
-  return _mm_castsi128_ps(_mm_or_si128(out_w, past));
-}
+void WrinkleLayer::apply_to_photo(const cv::Mat& photo, cv::Mat& source, const fap::Frame& f) {
+  if (photo.type() != CV_8UC3 || photo.size() != photo_size_ || source.size() != photo_size_ || source.type() != CV_8UC3 ||
+      !photo.isContinuous() || !source.isContinuous())
+    throw std::invalid_argument("wrinkle layer: the photo and its source copy must be the target's 8-bit BGR size");
+  ratio(f);
+  const cv::Mat& R = r_;
+  const float* r0 = R.ptr<float>(0);
+  const uchar* in = photo.ptr<uchar>(0);
+  uchar* out = source.ptr<uchar>(0);
+  for (const PhotoRun& run : photo_runs_) {
+    const uchar* p = in + 3 * size_t(run.start);
+    uchar* q = out + 3 * size_t(run.start);
+    const float* u = photo_u_.data() + run.first;
+    const float* v = photo_v_.data() + run.first;
+    int i = 0;
+#if defined(FERI_AVX2)
+    if (avx2_) i = photo_run_avx2(p, q, run.count, r0, R.cols, R.rows, u, v);
 #endif
+    for (; i < run.count; ++i) multiply_pixel(p + 3 * i, q + 3 * i, sample_bilinear(R, u[i], v[i]));
+  }
+}
 
-}  // namespace
+render::SourceLayer WrinkleLayer::source_layer() {
+  return [this](const cv::Mat& photo, cv::Mat& source, const fap::Frame& f) { apply_to_photo(photo, source, f); };
+}
+
+render::SourceLayer make_wrinkle_source_layer(std::shared_ptr<const WrinkleModel> model, const render::FaceModel& target,
+                                              const WrinkleOptions& o) {
+  auto l = std::make_shared<WrinkleLayer>(std::move(model), target, o);
+  return [l](const cv::Mat& photo, cv::Mat& source, const fap::Frame& f) { l->apply_to_photo(photo, source, f); };
+}
 
 void WrinkleLayer::multiply(cv::Mat& bgr, const std::vector<cv::Point2f>& deformed, cv::Rect box, cv::Rect rows) const {
   const cv::Mat& R = r_;
@@ -368,10 +462,10 @@ void WrinkleLayer::multiply(cv::Mat& bgr, const std::vector<cv::Point2f>& deform
         }
 #endif
         for (; x < x1; ++x)
-          if (w[x]) multiply_pixel(px + 3 * x, bilinear_inside(r0, stride, u + float(x - x0) * du, v + float(x - x0) * dv));
+          if (w[x]) multiply_pixel(px + 3 * x, px + 3 * x, bilinear_inside(r0, stride, u + float(x - x0) * du, v + float(x - x0) * dv));
       } else {
         for (; x < x1; ++x)
-          if (w[x]) multiply_pixel(px + 3 * x, sample_bilinear(R, u + float(x - x0) * du, v + float(x - x0) * dv));
+          if (w[x]) multiply_pixel(px + 3 * x, px + 3 * x, sample_bilinear(R, u + float(x - x0) * du, v + float(x - x0) * dv));
       }
     });
   }

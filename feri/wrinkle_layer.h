@@ -30,6 +30,9 @@ struct WrinkleOptions {
   // the 2-core bench machine, waking a helper per frame cost more than it saved (BM_Render/1
   // vs /2 in tests/bench/bench_feri.cpp).
   int threads = 1;
+  // The render path's per-frame loops in AVX2 where the CPU has it (runtime check); false:
+  // the baseline (SSE2) loops, which tests and benchmarks compare with.
+  bool avx2 = true;
 };
 
 class WrinkleLayer {
@@ -77,13 +80,15 @@ class WrinkleLayer {
   FeatureCurves curves_;
   std::vector<cv::Point> poly_;
   cv::Mat r_, w_;  // w_: the wrinkle region inside the last box (box-sized)
-  // apply_to_photo's fixed samples: a photo pixel of the rest W and its bilinear tap in R.
-  struct Sample {
-    int pixel;   // y * photo width + x
-    int tap;     // top-left R index of the bilinear sample
-    float fx, fy;
+  // apply_to_photo's fixed work: the rest W as runs of consecutive photo pixels, and each
+  // pixel's place in R (clamped to R as sample_bilinear clamps).
+  struct PhotoRun {
+    int start, count;  // first pixel (y * photo width + x) and the run's length
+    size_t first;      // the first pixel's index in photo_u_ and photo_v_
   };
-  std::vector<Sample> photo_samples_;
+  std::vector<PhotoRun> photo_runs_;
+  std::vector<float> photo_u_, photo_v_;
+  bool avx2_ = false;  // opt_.avx2 and the CPU has AVX2
   cv::Size photo_size_;
 };
 

@@ -148,11 +148,14 @@ void BM_WrinkleApply(benchmark::State& state) {
 }
 BENCHMARK(BM_WrinkleApply)->Arg(1)->Arg(2)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMicrosecond);
 
-// apply_to_photo alone: the render path's per-frame wrinkle cost (the warp excluded).
+// apply_to_photo alone: the render path's per-frame wrinkle cost (the warp excluded), with
+// the baseline loops (0) and the AVX2 ones where the CPU has them (1, the default).
 void BM_WrinklePhoto(benchmark::State& state) {
   if (!have_face_data(state)) return;
   RenderFixture& f = fixture();
-  WrinkleLayer layer(f.model, f.face, {});
+  WrinkleOptions wo;
+  wo.avx2 = state.range(0) != 0;
+  WrinkleLayer layer(f.model, f.face, wo);
   cv::Mat source = f.photo.clone();
   size_t i = 0;
   for (auto _ : state) {
@@ -160,7 +163,7 @@ void BM_WrinklePhoto(benchmark::State& state) {
     benchmark::DoNotOptimize(source.data);
   }
 }
-BENCHMARK(BM_WrinklePhoto)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_WrinklePhoto)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 void BM_SvrPredict(benchmark::State& state) {
   if (!have_face_data(state)) return;

@@ -371,3 +371,25 @@ TEST_F(WrinkleLayerTest, PhotoPathRendersWhatTheFramePathRenders) {
     EXPECT_EQ(cv::countNonZero(g1 & outside), 0);
   }
 }
+
+// The render path's AVX2 loops (used when the CPU has AVX2) do the baseline loops'
+// arithmetic, but R = mean + basis * c is summed in another order than Eigen's: a pixel may
+// round the other way, never by more than one grey level.
+TEST_F(WrinkleLayerTest, Avx2AndBaselinePhotoPathsAgree) {
+  auto m = std::make_shared<const WrinkleModel>(synthetic_model(*s_->extractor, s_->face, 6, 7));
+  WrinkleOptions base;
+  base.avx2 = false;
+  WrinkleLayer fast(m, s_->face, {}), plain(m, s_->face, base);
+  cv::Mat a = s_->photo.clone(), b = s_->photo.clone(), diff;
+  for (size_t i = 0; i < s_->frames.size(); ++i) {
+    fast.apply_to_photo(s_->photo, a, s_->frames[i]);
+    plain.apply_to_photo(s_->photo, b, s_->frames[i]);
+    cv::absdiff(a, b, diff);
+    cv::Mat moved;
+    cv::absdiff(a, s_->photo, moved);
+    const cv::Mat changed = moved.reshape(1) > 0;
+    EXPECT_LE(cv::norm(diff, cv::NORM_INF), 1.0) << "frame " << i;
+    EXPECT_LE(cv::countNonZero(diff.reshape(1)), 0.01 * cv::countNonZero(changed)) << "frame " << i;
+    EXPECT_GT(cv::countNonZero(changed), 10000) << "frame " << i;  // the wrinkles are there
+  }
+}
