@@ -180,17 +180,20 @@ __attribute__((target("avx2"))) inline __m128i channels_avx2(const uchar* bytes,
   return _mm_packs_epi32(_mm256_castsi256_si128(o), _mm256_extracti128_si256(o, 1));
 }
 
-// q = p * R for the first pixels of a run, eight at a time: R (w x h, continuous) sampled as
-// sample_bilinear samples it at (u[j], v[j]), already clamped to R. Returns how many pixels
-// it did (a multiple of 8); the caller does the rest.
+// q = p * R for a run, eight pixels at a time: R (w x h, continuous) sampled as
+// sample_bilinear samples it at (u[j], v[j]), already clamped to R. The last group ends at
+// the run's end and may overlap the one before (q is a function of p alone). Returns how
+// many pixels it did: all of them, or none for a run shorter than 8.
 __attribute__((target("avx2"))) int photo_run_avx2(const uchar* p, uchar* q, int count, const float* r0, int w, int h,
                                                    const float* u, const float* v) {
   const __m256i S = _mm256_set1_epi32(w), xmax = _mm256_set1_epi32(w - 2), ymax = _mm256_set1_epi32(h - 2);
   // Each channel's factor: pixel j's R for bytes 3j..3j+2 of the 24.
   const __m256i f0 = _mm256_setr_epi32(0, 0, 0, 1, 1, 1, 2, 2), f1 = _mm256_setr_epi32(2, 3, 3, 3, 4, 4, 4, 5),
                 f2 = _mm256_setr_epi32(5, 5, 6, 6, 6, 7, 7, 7);
-  int i = 0;
-  for (; i + 8 <= count; i += 8) {
+  if (count < 8) return 0;
+  for (int next = 0; next < count;) {
+    const int i = std::min(next, count - 8);
+    next = i + 8;
     const __m256 U = _mm256_loadu_ps(u + i), V = _mm256_loadu_ps(v + i);
     // >= 0: truncation is int(); the last column and row read their neighbours' cell.
     const __m256i XI = _mm256_min_epi32(_mm256_cvttps_epi32(U), xmax), YI = _mm256_min_epi32(_mm256_cvttps_epi32(V), ymax);
@@ -206,7 +209,7 @@ __attribute__((target("avx2"))) int photo_run_avx2(const uchar* p, uchar* q, int
     _mm_storeu_si128(reinterpret_cast<__m128i*>(q + 3 * i), _mm_packus_epi16(w0, w1));
     _mm_storel_epi64(reinterpret_cast<__m128i*>(q + 3 * i + 16), _mm_packus_epi16(w2, w2));
   }
-  return i;
+  return count;
 }
 #endif
 
@@ -408,17 +411,27 @@ void WrinkleLayer::apply_to_photo(const cv::Mat& photo, cv::Mat& source, const f
   const float* r0 = R.ptr<float>(0);
   const uchar* in = photo.ptr<uchar>(0);
   uchar* out = source.ptr<uchar>(0);
-  for (const PhotoRun& run : photo_runs_) {
-    const uchar* p = in + 3 * size_t(run.start);
-    uchar* q = out + 3 * size_t(run.start);
-    const float* u = photo_u_.data() + run.first;
-    const float* v = photo_v_.data() + run.first;
-    int i = 0;
+  // The runs in as many parts of equal pixel counts as there are threads (disjoint pixels).
+  const int parts = pool_->threads();
+  const size_t pixels = photo_u_.size();
+  pool_->run(parts, [&](int k) {
+    const auto part_start = [&](int j) {
+      const size_t first = pixels * size_t(j) / size_t(parts);
+      return std::lower_bound(photo_runs_.begin(), photo_runs_.end(), first,
+                              [](const PhotoRun& r, size_t at) { return r.first < at; });
+    };
+    for (auto run = part_start(k), end = part_start(k + 1); run != end; ++run) {
+      const uchar* p = in + 3 * size_t(run->start);
+      uchar* q = out + 3 * size_t(run->start);
+      const float* u = photo_u_.data() + run->first;
+      const float* v = photo_v_.data() + run->first;
+      int i = 0;
 #if defined(FERI_AVX2)
-    if (avx2_) i = photo_run_avx2(p, q, run.count, r0, R.cols, R.rows, u, v);
+      if (avx2_) i = photo_run_avx2(p, q, run->count, r0, R.cols, R.rows, u, v);
 #endif
-    for (; i < run.count; ++i) multiply_pixel(p + 3 * i, q + 3 * i, sample_bilinear(R, u[i], v[i]));
-  }
+      for (; i < run->count; ++i) multiply_pixel(p + 3 * i, q + 3 * i, sample_bilinear(R, u[i], v[i]));
+    }
+  });
 }
 
 render::SourceLayer WrinkleLayer::source_layer() {

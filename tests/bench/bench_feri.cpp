@@ -94,8 +94,8 @@ void BM_Render(benchmark::State& state) {
   render::Deformer deformer(f.face);
   render::Compositor comp(f.face, f.photo, 0);
   WrinkleOptions wo;
-  wo.threads = state.range(0) == 2 ? 0 : 1;
-  if (state.range(0) == 3)
+  wo.threads = state.range(0) == 2 || state.range(0) == 4 ? 0 : 1;
+  if (state.range(0) >= 3)
     comp.add_source_layer(make_wrinkle_source_layer(f.model, f.face, wo));
   else if (state.range(0))
     comp.add_layer(make_wrinkle_layer(f.model, f.face, wo));
@@ -110,12 +110,12 @@ void BM_Render(benchmark::State& state) {
   }
   state.counters["fps"] = benchmark::Counter(double(state.iterations()), benchmark::Counter::kIsRate);
   static const char* const kLabels[] = {"geometry", "wrinkles on the frame", "wrinkles on the frame, layer on all cores",
-                                        "wrinkles on the photo (feri render)"};
+                                        "wrinkles on the photo (feri render)", "wrinkles on the photo, layer on all cores"};
   state.SetLabel(kLabels[state.range(0)]);
 }
 // Time is wall time (the frame time; the warp uses every core), CPU the whole process's CPU
 // time per frame.
-BENCHMARK(BM_Render)->Arg(0)->Arg(1)->Arg(2)->Arg(3)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Render)->Arg(0)->Arg(1)->Arg(2)->Arg(3)->Arg(4)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMicrosecond);
 
 // The wrinkle layer alone on the same frames, already rendered (geometry excluded), with the
 // SVR prediction alone beside it.

@@ -372,14 +372,15 @@ TEST_F(WrinkleLayerTest, PhotoPathRendersWhatTheFramePathRenders) {
   }
 }
 
-// The render path's AVX2 loops (used when the CPU has AVX2) do the baseline loops'
-// arithmetic, but R = mean + basis * c is summed in another order than Eigen's: a pixel may
+// The render path's AVX2 loops (used when the CPU has AVX2), here on two threads, do the
+// baseline loops' arithmetic, but R = mean + basis * c is summed in another order than Eigen's: a pixel may
 // round the other way, never by more than one grey level.
 TEST_F(WrinkleLayerTest, Avx2AndBaselinePhotoPathsAgree) {
   auto m = std::make_shared<const WrinkleModel>(synthetic_model(*s_->extractor, s_->face, 6, 7));
-  WrinkleOptions base;
+  WrinkleOptions base, split;
   base.avx2 = false;
-  WrinkleLayer fast(m, s_->face, {}), plain(m, s_->face, base);
+  split.threads = 2;  // the runs in two parts on two threads
+  WrinkleLayer fast(m, s_->face, split), plain(m, s_->face, base);
   cv::Mat a = s_->photo.clone(), b = s_->photo.clone(), diff;
   for (size_t i = 0; i < s_->frames.size(); ++i) {
     fast.apply_to_photo(s_->photo, a, s_->frames[i]);
