@@ -11,6 +11,7 @@
 
 #include "render/image_io.h"
 #include "render/mesh_template.h"
+#include "render/similarity.h"
 
 namespace feri::render {
 namespace {
@@ -24,13 +25,6 @@ constexpr double kLaplacian = 0.4;     // keep the template's local shape
 constexpr double kSymmetry = 0.15;     // passive vertices mirror each other about the midline
 constexpr double kEdge = 1.5;          // contour vertices onto strong image gradients
 constexpr double kPupilRadiusIod = 0.08;
-
-// A similarity x -> s R x + t, with sR = [[a, -b], [b, a]].
-struct Similarity {
-  double a = 1, b = 0, tx = 0, ty = 0;
-  cv::Point2d operator()(cv::Point2d p) const { return {a * p.x - b * p.y + tx, b * p.x + a * p.y + ty}; }
-  double scale() const { return std::hypot(a, b); }
-};
 
 // An affine map x -> M x + t.
 struct Affine {
@@ -56,25 +50,6 @@ Affine fit_affine(const std::vector<cv::Point2d>& from, const std::vector<cv::Po
   a.M = qp * pp.inv();
   a.t = cv::Vec2d(mt) - a.M * cv::Vec2d(mf);
   return a;
-}
-
-// Least-squares similarity mapping `from` onto `to` (closed form).
-Similarity fit_similarity(const std::vector<cv::Point2d>& from, const std::vector<cv::Point2d>& to) {
-  cv::Point2d mf, mt;
-  for (size_t i = 0; i < from.size(); ++i) mf += from[i], mt += to[i];
-  mf /= double(from.size()), mt /= double(to.size());
-  double sxx = 0, num_a = 0, num_b = 0;
-  for (size_t i = 0; i < from.size(); ++i) {
-    const cv::Point2d p = from[i] - mf, q = to[i] - mt;
-    sxx += p.dot(p);
-    num_a += p.x * q.x + p.y * q.y;
-    num_b += p.x * q.y - p.y * q.x;
-  }
-  Similarity s;
-  s.a = num_a / sxx, s.b = num_b / sxx;
-  const cv::Point2d t = mt - cv::Point2d(s.a * mf.x - s.b * mf.y, s.b * mf.x + s.a * mf.y);
-  s.tx = t.x, s.ty = t.y;
-  return s;
 }
 
 struct LandmarkCost {

@@ -10,6 +10,7 @@
 
 #include "render/data.h"
 #include "render/mesh_template.h"
+#include "render/similarity.h"
 
 namespace feri::render {
 
@@ -78,20 +79,6 @@ std::vector<cv::Point2f> LandmarkDetector::landmarks(const cv::Mat& bgr, const c
 
 namespace {
 
-// Least-squares similarity x -> [[a, -b], [b, a]] x + t mapping `from` onto `to`, as 2x3.
-cv::Matx23d fit_similarity(const std::vector<cv::Point2d>& from, const std::vector<cv::Point2d>& to) {
-  cv::Point2d mf, mt;
-  for (size_t i = 0; i < from.size(); ++i) mf += from[i], mt += to[i];
-  mf /= double(from.size()), mt /= double(to.size());
-  double sxx = 0, na = 0, nb = 0;
-  for (size_t i = 0; i < from.size(); ++i) {
-    const cv::Point2d p = from[i] - mf, q = to[i] - mt;
-    sxx += p.dot(p), na += p.x * q.x + p.y * q.y, nb += p.x * q.y - p.y * q.x;
-  }
-  const double a = na / sxx, b = nb / sxx;
-  return {a, -b, mt.x - (a * mf.x - b * mf.y), b, a, mt.y - (b * mf.x + a * mf.y)};
-}
-
 // The canonical frame: the template's landmarks (unit inter-ocular distance) at kScale
 // pixels per IOD, and the predictor's box where HOG puts it on frontal faces (measured on
 // grace_hopper and franck: 2.63 IOD square, centred 0.5-0.68 IOD below the eyes).
@@ -127,7 +114,7 @@ std::vector<cv::Point2f> LandmarkDetector::stable_landmarks(const cv::Mat& bgr, 
   cv::Mat grey, crop;
   cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
   for (int pass = 0; pass <= kRecentre; ++pass) {
-    const cv::Matx23d T = fit_similarity(std::vector<cv::Point2d>(L.begin(), L.end()), ref);
+    const cv::Matx23d T = fit_similarity(std::vector<cv::Point2d>(L.begin(), L.end()), ref).matrix();
     cv::Matx23d back;
     cv::invertAffineTransform(T, back);
     // Outside the photo reads as black, as it does for dlib on the photo itself.
