@@ -352,6 +352,9 @@ struct Tracker::Impl {
   std::vector<cv::Mat> prev_pyr;
   std::vector<cv::Point2f> lm;     // fused landmarks (unsmoothed): the flow's starting points
   std::vector<cv::Point2f> dense;  // curve points, all curves concatenated
+  std::vector<cv::Point2f> dlib_offset;  // fused - dlib at the last frame dlib ran (empty: none yet)
+  std::vector<cv::Point2f> disagreement;  // dlib - track, averaged (TrackOptions::drift_seconds)
+  float drift_alpha = 1;
   // The shape predictor's box: set by a detection, then moved with the image motion of the
   // rigid landmarks (never derived from the predictor's own output, which would feed back
   // into its next input and drift); re-anchored by each verification's detection.
@@ -367,6 +370,7 @@ struct Tracker::Impl {
     dt = rate.num > 0 && rate.den > 0 ? double(rate.den) / double(rate.num) : 1.0 / 25;
     verify_frames = opt.verify_seconds > 0 ? std::max(1, int(std::lround(opt.verify_seconds / dt))) : 0;
     filters.assign(2 * render::kNumLandmarks, OneEuroFilter(opt.smoothing));
+    drift_alpha = opt.drift_seconds > 0 ? float(1 - std::exp(-dt * std::max(1, opt.landmark_interval) / opt.drift_seconds)) : 1.f;
   }
 
   // dlib leads (TrackOptions::flow_weight) on the inner lip middles (61-63, 65-67), whose
@@ -392,6 +396,8 @@ struct Tracker::Impl {
     dense.clear();
     for (const auto& v : c) dense.insert(dense.end(), v.begin(), v.end());
     for (auto& f : filters) f.reset();
+    dlib_offset.clear();
+    disagreement.clear();
     rvec.release(), tvec.release();
     tracking = true;
     since_verify = since_predict = 0;
@@ -405,7 +411,11 @@ struct Tracker::Impl {
       return false;
     }
     ++predictions;
-    init(faces[0].box, det.landmarks(bgr, faces[0].box));
+    // The flow starts from these points and keeps their errors, and the neutral frame's
+    // FAPU comes from them: the predictor recentred and averaged over jittered boxes
+    // (~30 ms, once per detection). One plain prediction on the detector's box put the
+    // default face's lip corners 6 px wide (closed loop MW 9% large: every corner FAP low).
+    init(faces[0].box, det.stable_landmarks(bgr, faces[0].box));
     return true;
   }
 
@@ -447,12 +457,35 @@ struct Tracker::Impl {
     if (!tracking) return r;
     const cv::Rect image(0, 0, bgr.cols, bgr.rows);
     const size_t nl = from_lm.size();
-    std::vector<cv::Point2f> pts = from_lm, next;
-    pts.insert(pts.end(), from_dense.begin(), from_dense.end());
-    std::vector<uchar> status;
+    // Two groups, each with its own window: the expression landmarks (brows, lids, lips)
+    // with flow_window; the jaw line, the rigid landmarks and the curve points with kWin.
+    // The small window follows a feature's own motion where the skin around it moves less
+    // (a stretched lip corner, a raised brow: 15 px read 0.6-0.85 of the rendered motion,
+    // 9 px 0.8-0.9); the jaw line's weak contour needs the larger one (with 9 px, franck
+    // open_jaw vs lip opening r 0.90 instead of 0.92), and so do the rigid landmarks on
+    // fast head motion (with 9 px franck lost the face once in 600 frames).
+    const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03);
+    const cv::Size small(opt.flow_window, opt.flow_window);
+    auto in_small = [&](size_t i) {
+      return i < nl && i >= 17 && std::find(std::begin(kRigid), std::end(kRigid), int(i)) == std::end(kRigid);
+    };
+    std::vector<cv::Point2f> pa, pb, na, nb;  // a: small window, b: kWin
+    for (size_t i = 0; i < nl; ++i) (in_small(i) ? pa : pb).push_back(from_lm[i]);
+    pb.insert(pb.end(), from_dense.begin(), from_dense.end());
+    std::vector<uchar> sa, sb;
     std::vector<float> err;
-    cv::calcOpticalFlowPyrLK(from_pyr, r.pyr, pts, next, status, err, kWin, kLevels,
-                             cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03));
+    cv::calcOpticalFlowPyrLK(from_pyr, r.pyr, pa, na, sa, err, small, kLevels, term);
+    cv::calcOpticalFlowPyrLK(from_pyr, r.pyr, pb, nb, sb, err, kWin, kLevels, term);
+    // Back in one order: landmarks, then curve points.
+    std::vector<cv::Point2f> next(nl + from_dense.size());
+    std::vector<uchar> status(next.size());
+    {
+      size_t a = 0, b = 0;
+      for (size_t i = 0; i < next.size(); ++i) {
+        if (in_small(i)) next[i] = na[a], status[i] = sa[a], ++a;
+        else next[i] = nb[b], status[i] = sb[b], ++b;
+      }
+    }
     std::vector<int> good;
     int good_lm = 0;
     for (size_t i = 0; i < next.size(); ++i) status[i] = status[i] && image.contains(cv::Point(next[i]));
@@ -466,14 +499,20 @@ struct Tracker::Impl {
       // Forward-backward check of the landmarks' flow: tracked back to the previous frame, a
       // point that does not land where it started has lost its texture (an opening mouth, a
       // blink, an occlusion) and is handed to dlib in finish().
-      std::vector<cv::Point2f> back;
-      std::vector<uchar> bst;
-      std::vector<float> berr;
-      cv::calcOpticalFlowPyrLK(r.pyr, from_pyr, r.flow, back, bst, berr, kWin, kLevels,
-                               cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03));
+      std::vector<cv::Point2f> fa, fj, ba, bj;
+      for (size_t i = 0; i < nl; ++i) (in_small(i) ? fa : fj).push_back(r.flow[i]);
+      std::vector<uchar> ta, tj;
+      cv::calcOpticalFlowPyrLK(r.pyr, from_pyr, fa, ba, ta, err, small, kLevels, term);
+      cv::calcOpticalFlowPyrLK(r.pyr, from_pyr, fj, bj, tj, err, kWin, kLevels, term);
       r.fb.assign(nl, 1e9f);
-      for (size_t i = 0; i < nl; ++i)
-        if (status[i] && bst[i]) r.fb[i] = float(norm(back[i] - from_lm[i]));
+      size_t a = 0, b = 0;
+      for (size_t i = 0; i < nl; ++i) {
+        const bool sm = in_small(i);
+        const cv::Point2f back = sm ? ba[a] : bj[b];
+        const bool ok = sm ? ta[a] : tj[b];
+        (sm ? a : b)++;
+        if (status[i] && ok) r.fb[i] = float(norm(back - from_lm[i]));
+      }
     }
     r.dense.assign(next.begin() + long(nl), next.end());
     r.dense_ok.assign(status.begin() + long(nl), status.end());
@@ -514,6 +553,7 @@ struct Tracker::Impl {
       std::vector<cv::Point2f> fused = f.flow;
       if (!d.empty()) {
         const double iod = std::max(1e-3, inter_ocular(d));
+        if (disagreement.empty()) disagreement.assign(d.size(), cv::Point2f(0, 0));
         for (size_t i = 0; i < fused.size(); ++i) {
           const double e = norm(f.flow[i] - d[i]) / iod;
           if (dlib_leads(i)) {
@@ -522,11 +562,29 @@ struct Tracker::Impl {
             continue;
           }
           // The flow carries the motion; dlib pulls back only the part of the disagreement
-          // beyond its tolerance, and takes over a point whose flow failed the check.
+          // beyond its tolerance. A point whose flow failed the check moves as dlib's
+          // landmark does: dlib's place plus its offset from the track at the last frame
+          // (taking dlib's place itself stepped the point by dlib's bias, several pixels at
+          // a stretched lip corner, and the step stayed: closed loop corner r 0.88).
           const double fb0 = opt.fb_limit / 4, fail = std::clamp((f.fb[i] / iod - fb0) / (opt.fb_limit - fb0), 0.0, 1.0);
-          const double excess = e > opt.dlib_tolerance ? opt.drift_gain * (e - opt.dlib_tolerance) / e : 0.0;
-          fused[i] = f.flow[i] + (d[i] - f.flow[i]) * float(std::max(fail, excess));
+          const cv::Point2f carried = dlib_offset.empty() ? d[i] : d[i] + dlib_offset[i];
+          const cv::Point2f p = f.flow[i] + (carried - f.flow[i]) * float(fail);
+          // The drift correction acts on the disagreement averaged over drift_seconds:
+          // dlib's landmark jumps by several pixels from one frame to the next where its
+          // answer is uncertain (a lip corner on an open mouth), and pulling on a single
+          // frame's answer stepped the track by it.
+          cv::Point2f& D = disagreement[i];
+          D += (d[i] - p - D) * drift_alpha;
+          const double ed = norm(D) / iod;
+          const double excess = ed > opt.dlib_tolerance ? opt.drift_gain * (ed - opt.dlib_tolerance) / ed : 0.0;
+          const cv::Point2f corr = D * float(excess);
+          fused[i] = p + corr;
+          D -= corr;
         }
+      }
+      if (!d.empty()) {
+        dlib_offset.resize(d.size());
+        for (size_t i = 0; i < d.size(); ++i) dlib_offset[i] = fused[i] - d[i];
       }
       // Drift correction: flow points pulled towards the curves of the fused landmarks.
       const EdgeCurves c = edge_curves(fused);

@@ -113,15 +113,21 @@ struct TrackOptions {
   // pose (on the rendered default face it hardly follows an outward lip-corner stretch, 0-2
   // px of 9, and misplaces the eye corners by up to 5 px on a head turn), so
   // the flow carries the motion and dlib pulls it back only by drift_gain of the part of
-  // their disagreement beyond dlib_tolerance (inter-ocular distances), per frame. A landmark
-  // whose flow fails the forward-backward check (error above fb_limit IOD; from a quarter of
-  // it on, partly) takes dlib's landmark.
+  // their disagreement beyond dlib_tolerance (inter-ocular distances), per frame, the
+  // disagreement averaged over drift_seconds (dlib's answer jumps from frame to frame where
+  // it is unsure). A landmark whose flow fails the forward-backward check (error above
+  // fb_limit IOD; from a quarter of it on, partly) moves as dlib's landmark does, keeping
+  // its offset from it.
   double dlib_tolerance = 0.1;
   double drift_gain = 0.5;
+  double drift_seconds = 0.5;  // time constant of the disagreement average (0: each frame's own)
   double fb_limit = 0.02;
   // The inner lip middles (61-63, 65-67), whose flow breaks over the opening mouth: dlib
   // leads, the flow weighing flow_weight when they agree, falling to 0 at 0.1 IOD apart.
   double flow_weight = 0.5;
+  // Lucas-Kanade window side in pixels for the expression landmarks (brows, lids, lips; at
+  // most 15, the pyramid's border); the jaw line, eye corners, nose and curves use 15.
+  int flow_window = 9;
   int64_t max_frames = -1;        // stop after this many frames (-1: all)
   bool threaded_decode = true;    // decode on a second thread
   // Called after every frame with the decoded image and its result (debug overlays).
