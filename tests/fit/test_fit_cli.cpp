@@ -32,11 +32,21 @@ CmdResult run(const std::string& args) {
   return r;
 }
 
+fs::path scratch_dir() { return fs::temp_directory_path() / ("feri-fit-cli-" + std::to_string(getpid())); }
+
 fs::path scratch(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("feri-fit-cli-" + std::to_string(getpid()));
-  fs::create_directories(d);
-  return d / name;
+  fs::create_directories(scratch_dir());
+  return scratch_dir() / name;
 }
+
+// The scratch folder goes when the test process ends.
+struct RemoveScratch : ::testing::Environment {
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(scratch_dir(), ec);
+  }
+};
+[[maybe_unused]] ::testing::Environment* const remove_scratch = ::testing::AddGlobalTestEnvironment(new RemoveScratch);
 
 // Quoted for the shell (built by appending: GCC 12 warns falsely about "'" + s + "'").
 std::string q(const fs::path& p) {
