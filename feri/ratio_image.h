@@ -9,11 +9,18 @@
 // a similarity, then aligned to the reference by the seven curves alone (no mesh): each
 // curve's polar spline is sampled at the same angles in both frames and a thin-plate spline
 // through those points carries every reference pixel to where that skin is in the frame.
-// Its luminance Y_E there is divided by the reference's Y_R on W_E intersected with W_R
-// (the wrinkle regions of both frames, from their own curves), and R = 1 elsewhere. Dark
-// pixels (either luminance below RatioOptions::dark) give 1, and R is clamped to
-// [min_ratio, max_ratio]. Without the alignment, skin that moves (the forehead with the
-// brows, the cheeks with the lip corners) shows its texture's shift instead of wrinkles.
+// The curves say nothing about the skin between them (the spline misses the mesh's motion
+// there by 0.7-1 px RMS on the synthetic performer under full motion), so a smooth optical
+// flow between the reference's luminance and the frame's, aligned by the curves, refines
+// the alignment (Farneback, smoothed over W_R with a Gaussian of flow_sigma canonical
+// pixels so that it follows the texture's shift, not the wrinkles). Its luminance Y_E there
+// is divided by the reference's Y_R on W_E intersected with W_R (the wrinkle regions of both
+// frames, from their own curves), and R = 1 elsewhere. Dark pixels (either luminance below
+// the dark guard) give 1, and R is clamped to [min_ratio, max_ratio]. Without the
+// alignment, skin that moves (the forehead with the brows, the cheeks with the lip corners)
+// shows its texture's shift instead of wrinkles.
+// Every luminance is sampled once, bilinearly, from the full-resolution frame low-passed for
+// the canonical scale (the frame is never resampled twice).
 // ERI (Liu, Shan and Zhang 2001, the rigid baseline): the frame is warped onto the reference
 // mesh triangle by triangle and divided by the reference on W_R.
 #pragma once
@@ -33,11 +40,18 @@ constexpr int kCanonicalWidth = 128, kCanonicalHeight = 160, kCanonicalMargin = 
 
 struct RatioOptions {
   cv::Size canonical{kCanonicalWidth, kCanonicalHeight};
-  float dark = 10.0f;  // luminance (0..255) under which a pixel gives ratio 1
+  // The dark guard: a pixel gives ratio 1 when either luminance (0..255) is below
+  // max(dark, dark_relative * the reference's median luminance on W_R).
+  float dark = 10.0f;
+  float dark_relative = 0.25f;
   float min_ratio = 0.4f, max_ratio = 1.6f;
   int feature_margin = 1;  // canonical pixels by which the feature regions S grow
   int outline_margin = 3;  // canonical pixels by which F shrinks (the silhouette edge moves with yaw)
   bool align = true;       // FERI: align by the curves (false: the stabilised frame as it is)
+  // The flow refinement of the curve alignment: iterations (0: the curves only), the flow's
+  // smoothing and that of the shading estimate put onto the reference, canonical pixels.
+  int flow_iterations = 3;
+  double flow_sigma = 4.0, flow_shading_sigma = 1.5;
 };
 
 // The similarity taking reference image pixels into the canonical image: the outline's
@@ -45,6 +59,7 @@ struct RatioOptions {
 cv::Matx23d canonical_transform(const FeatureCurves& reference_curves, cv::Size size, int margin = kCanonicalMargin);
 cv::Matx23d compose(const cv::Matx23d& second, const cv::Matx23d& first);  // second after first
 cv::Point2f apply(const cv::Matx23d& m, cv::Point2f p);
+cv::Matx23d invert(const cv::Matx23d& m);  // the inverse affine map
 
 // Calls fn(x, y, u, v) for every pixel centre (x, y) inside `clip` covered by a triangle
 // of the mesh at positions `dst`, with (u, v) the same point mapped by that triangle's
@@ -93,13 +108,23 @@ class RatioExtractor {
   const std::vector<render::Tri>& triangles() const { return tris_; }
   const Masks& reference_masks() const { return masks_r_; }         // canonical
   const cv::Mat& reference_luma() const { return luma_r_; }         // canonical, CV_32F 0..255
+  float dark_guard() const { return dark_; }
+
+  // The frame's luminance (CV_32F, frame pixels), low-passed for the scale of
+  // frame_to_canonical: what both extractions sample.
+  void prefiltered_luma(const cv::Mat& bgr, const cv::Matx23d& frame_to_canonical, cv::Mat& out) const;
+  // The FERI alignment: for each W_R pixel (W_R's pixels in row order), its place in the
+  // frame's canonical coordinates. canonical_curves: the frame's curves in those
+  // coordinates; full: its prefiltered luminance; minv: canonical to frame pixels.
+  void align(const FeatureCurves& canonical_curves, const cv::Mat& full, const cv::Matx23d& minv,
+             std::vector<cv::Point2f>& where) const;
 
  private:
-  void canonical_luma(const cv::Mat& bgr, const cv::Matx23d& frame_to_canonical, cv::Mat& out) const;
-  void align(const FeatureCurves& canonical_curves, std::vector<cv::Point2f>& where) const;
   RatioOptions opt_;
+  float dark_ = 0;
   // The curve alignment: W_R's pixels, the reference control points, the thin-plate system's
-  // inverse and each W_R pixel's kernel row (pixels x (controls + 3)), all fixed by the reference.
+  // inverse and every canonical pixel's kernel row (pixels x (controls + 3)), all fixed by
+  // the reference; the flow's weight (W_R) and its Gaussian (the normalisation).
   std::vector<int> w_pixels_;
   std::vector<cv::Point2f> controls_r_;
   Eigen::MatrixXf solve_, rows_;
@@ -107,7 +132,7 @@ class RatioExtractor {
   std::vector<cv::Point2f> mesh_c_;
   std::vector<render::Tri> tris_;
   Masks masks_r_;
-  cv::Mat luma_r_;
+  cv::Mat luma_r_, flow_weight_, flow_norm_;
 };
 
 // ---------------------------------------------------------------------------------------

@@ -134,7 +134,7 @@ std::string serialise_model(const WrinkleModel& m) {
   h["training"] = {{"source", i.source}, {"first_frame", i.first_frame}, {"end_frame", i.end_frame},
                    {"reference_frame", i.reference_frame}, {"frames", i.frames}, {"components", i.components},
                    {"explained_variance", i.explained}, {"cv_rmse", i.cv_rmse}, {"cv_relative", i.cv_relative},
-                   {"pca_rmse_feri", i.pca_rmse_feri}, {"pca_rmse_eri", i.pca_rmse_eri}, {"alignment", i.alignment}, {"seconds", i.seconds},
+                   {"pca_rmse_feri", i.pca_rmse_feri}, {"pca_rmse_eri", i.pca_rmse_eri}, {"alignment", i.alignment}, {"extraction", i.extraction}, {"seconds", i.seconds},
                    {"created", i.created}};
   const std::string header = h.dump();
 
@@ -218,6 +218,7 @@ WrinkleModel parse_model(std::string_view b, const std::string& name) {
     i.pca_rmse_eri = t.at("pca_rmse_eri");
     i.alignment = t.value("alignment", "none");  // files written before the curve alignment
     if (i.alignment != "curves" && i.alignment != "none") c.fail("unknown FERI alignment '" + i.alignment + "'");
+    i.extraction = t.value("extraction", 1);  // files written before the field
     i.seconds = t.at("seconds");
     i.created = t.at("created");
 
@@ -391,12 +392,6 @@ namespace {
 
 cv::Matx23d to_matx(const Similarity& s) { return {s.a, -s.b, s.tx, s.b, s.a, s.ty}; }
 
-cv::Matx23d invert(const cv::Matx23d& m) {
-  cv::Mat inv;
-  cv::invertAffineTransform(cv::Mat(m), inv);
-  return cv::Matx23d(inv);
-}
-
 std::vector<cv::Point2f> vertices_of(const render::Mesh& m) {
   std::vector<cv::Point2f> v;
   for (const auto& mv : m.vertices) v.push_back(mv.p);
@@ -513,7 +508,7 @@ std::shared_ptr<const WrinkleModel> default_wrinkle_model(const render::Landmark
     try {
       auto m = std::make_shared<const WrinkleModel>(load_model(p));
       const bool aligned = VideoTrainOptions{}.train.ratio.align;
-      if (m->info.alignment == (aligned ? "curves" : "none")) return m;
+      if (m->info.alignment == (aligned ? "curves" : "none") && m->info.extraction == kFeriExtraction) return m;
       say("the cached default wrinkle model was extracted without today's FERI alignment; training it again");
     } catch (const ModelError& e) {
       say(std::string("the cached default wrinkle model is unusable (") + e.what() + "); training it again");

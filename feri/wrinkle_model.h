@@ -25,6 +25,11 @@
 namespace feri {
 
 constexpr int kWrinkleModelVersion = 1;
+// The revision of the ratio-image extraction (feri/ratio_image.h) a model was trained with;
+// a cached default model of another revision is trained again. 1: curves, frame resampled
+// in the canonical frame, absolute dark guard; 2: curves and flow, one full-resolution
+// sample, dark guard relative to the skin.
+constexpr int kFeriExtraction = 2;
 
 // A model file that cannot be used: names the file and what is wrong.
 struct ModelError : std::runtime_error {
@@ -43,6 +48,7 @@ struct WrinkleModelInfo {
   double pca_rmse_feri = 0;        // PCA reconstruction RMS (ratio units) of the training FERIs
   double pca_rmse_eri = 0;         // the same for the rigid ERI baseline at the same k (0: not measured)
   std::string alignment = "curves";  // how the FERIs were aligned: "curves" or "none" (RatioOptions::align)
+  int extraction = kFeriExtraction;  // the ratio-image extraction's revision (spec/feri-model.md)
   double seconds = 0;              // training wall time after tracking
   std::string created;             // ISO 8601 UTC
 };

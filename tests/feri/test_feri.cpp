@@ -287,7 +287,7 @@ class SyntheticPerformer : public ::testing::Test {
     }
     cv::Mat t = shade ? truth_shading(*sy_, f.b, f.s) : cv::Mat(sy_->photo.size(), CV_32F, cv::Scalar(1));
     std::vector<cv::Mat> ch;
-    cv::split(sy_->photo, ch);
+    cv::split(flat_ ? cv::Mat(sy_->photo.size(), CV_8UC3, cv::Scalar::all(160)) : sy_->photo, ch);
     for (cv::Mat& c : ch) {
       cv::Mat fc;
       c.convertTo(fc, CV_32F);
@@ -307,9 +307,11 @@ class SyntheticPerformer : public ::testing::Test {
   SyntheticRun train(const RatioOptions& ratio);
   static Synthetic* sy_;
   // The performer's mesh moves by this fraction of the FAPs (the shading always follows the
-  // full FAPs). 0.02 moves the brows by about a quarter of a pixel: already there, the
-  // unaligned FERI falls to 0.87 (the aligned one holds 0.91).
+  // full FAPs). 0.02 moves the brows by about a quarter of a pixel: there the flow
+  // refinement's pull of the texture onto the wrinkles shows (0.96 with the curves alone,
+  // 0.91 with the flow); under the full motion the texture's shift dominates (see below).
   double motion_ = 0.02;
+  bool flat_ = false;  // render a flat grey photo (the shading alone)
   std::unique_ptr<render::Deformer> deformer_;
   std::unique_ptr<render::Compositor> comp_;
   cv::Mat shaded_;
@@ -322,6 +324,7 @@ Synthetic* SyntheticPerformer::sy_ = nullptr;
 struct SyntheticRun {
   WrinkleModel model;
   double c_truth = 0, c_extracted = 0;
+  double c_eri = 0;  // the rigid ERI with the renderer's own mesh against the truth (no model)
 };
 
 SyntheticRun SyntheticPerformer::train(const RatioOptions& ratio) {
@@ -348,11 +351,11 @@ SyntheticRun SyntheticPerformer::train(const RatioOptions& ratio) {
   SyntheticRun run{trainer.finish()};
   const WrinkleModel& model = run.model;
   std::printf("synthetic (motion %.2f, %s): explained %.4f, PCA rms FERI %.5f vs ERI %.5f, SVR CV rms %.4f (relative %.3f)\n",
-              motion_, ratio.align ? "aligned by the curves" : "stabilised only", model.info.explained,
+              motion_, !ratio.align ? "stabilised only" : ratio.flow_iterations > 0 ? "curves and flow" : "curves only", model.info.explained,
               model.info.pca_rmse_feri, model.info.pca_rmse_eri, model.info.cv_rmse, model.info.cv_relative);
 
   const cv::Matx23d canon = trainer.extractor().to_canonical();
-  std::vector<float> pred, truth, extracted;
+  std::vector<float> pred, truth, extracted, eri;
   for (int i = 0; i < 25; ++i) {
     const SynthFrame f = synth_frame(u(rng), u(rng), u(rng), 1000 + i);
     const cv::Mat R = model.predict_ratio(f.faps);
@@ -361,14 +364,18 @@ SyntheticRun SyntheticPerformer::train(const RatioOptions& ratio) {
     cv::Mat T, E;
     cv::warpAffine(truth_shading(*sy_, f.b, f.s), T, cv::Mat(canon), model.canonical, cv::INTER_AREA, cv::BORDER_REPLICATE);
     trainer.extractor().feri(img, identity, mesh_curves(face.mesh, d), E);
+    cv::Mat X;
+    trainer.extractor().eri(img, identity, d, X);
     if (i == 0 && std::getenv("FERI_TEST_DEBUG")) {  // ratio images as PNG (0.5..1.5)
-      const std::string tag = std::string("/tmp/feri_dbg_") + (ratio.align ? "aligned_" : "stabilised_");
+      const std::string tag =
+          std::string("/tmp/feri_dbg_") + (!ratio.align ? "stabilised_" : ratio.flow_iterations > 0 ? "aligned_" : "curves_");
       cv::imwrite(tag + "img.png", img);
       cv::imwrite(tag + "pred.png", (R - 0.5) * 255);
       cv::imwrite(tag + "truth.png", (T - 0.5) * 255);
       cv::imwrite(tag + "ext.png", (E - 0.5) * 255);
     }
-    const Eigen::VectorXf rp = model.vectorise(R), tp = model.vectorise(T), ep = model.vectorise(E);
+    const Eigen::VectorXf rp = model.vectorise(R), tp = model.vectorise(T), ep = model.vectorise(E), xp = model.vectorise(X);
+    eri.insert(eri.end(), xp.data(), xp.data() + xp.size());
     pred.insert(pred.end(), rp.data(), rp.data() + rp.size());
     truth.insert(truth.end(), tp.data(), tp.data() + tp.size());
     extracted.insert(extracted.end(), ep.data(), ep.data() + ep.size());
@@ -376,8 +383,10 @@ SyntheticRun SyntheticPerformer::train(const RatioOptions& ratio) {
   const auto vec = [](std::vector<float>& v) { return Eigen::Map<Eigen::VectorXf>(v.data(), Eigen::Index(v.size())); };
   run.c_truth = correlation(vec(pred), vec(truth));
   run.c_extracted = correlation(vec(pred), vec(extracted));
-  std::printf("synthetic held-out: corr(predicted, truth) = %.4f, corr(predicted, extracted) = %.4f\n", run.c_truth,
-              run.c_extracted);
+  run.c_eri = correlation(vec(eri), vec(truth));
+  std::printf("synthetic held-out: corr(predicted, truth) = %.4f, corr(predicted, extracted) = %.4f; extracted FERI vs truth %.4f, "
+              "exact-mesh ERI vs truth %.4f (dark guard %.1f)\n",
+              run.c_truth, run.c_extracted, correlation(vec(extracted), vec(truth)), run.c_eri, trainer.extractor().dark_guard());
   return run;
 }
 
@@ -415,18 +424,58 @@ TEST_F(SyntheticPerformer, PredictedFeriMatchesTruthOnHeldOutFaps) {
   EXPECT_LT(e_wr, 0.5 * e_geo);
 }
 
-// Under the full motion of the FAPs the texture of the moving skin, resampled by the warp,
-// dominates every ratio image of this grainy photo (see the note on issue 6): the bar is
-// out of reach for both extractions, but aligning by the curves must still beat the
-// stabilised frame clearly (measured: 0.21 against 0.07).
-TEST_F(SyntheticPerformer, AligningByTheCurvesHelpsUnderFullMotion) {
+// Under the full motion of the FAPs, the FERI is limited by how well the frame is aligned to
+// the reference: on this grainy, wrinkled photo a texture shift of a few tenths of a pixel
+// is as strong as the shading. Measured (corr(predicted, truth)): stabilised only 0.09,
+// curves only 0.26, curves and flow 0.47; the rigid ERI with the renderer's own mesh, which
+// has no alignment error, 0.85 against the truth as extracted (0.59 before the frame was
+// sampled once at full resolution). The issue's 0.9 stays out of reach at this motion.
+TEST_F(SyntheticPerformer, AlignmentUnderFullMotion) {
   motion_ = 1.0;
+  const SyntheticRun flow = train({});
+  EXPECT_GE(flow.c_eri, 0.8) << "the exact-mesh ERI: the extraction's resampling or dark guard";
+  RatioOptions curves;
+  curves.flow_iterations = 0;
+  const double curves_only = train(curves).c_truth;
   RatioOptions stabilised;
   stabilised.align = false;
-  const double aligned = train({}).c_truth;
-  deformer_.reset();
   const double unaligned = train(stabilised).c_truth;
-  EXPECT_GT(aligned, 2 * unaligned);
+  EXPECT_GT(flow.c_truth, 1.5 * curves_only);
+  EXPECT_GT(curves_only, 2 * unaligned);
+}
+
+// The extraction's geometry is the renderer's: with the shading on a flat photo (no texture
+// to misalign), the exact-mesh ERI and the curve-aligned FERI are the truth.
+TEST_F(SyntheticPerformer, ShadingAloneIsExtractedExactly) {
+  motion_ = 1.0;
+  flat_ = true;
+  const render::FaceModel& face = sy_->face;
+  std::vector<cv::Point2f> rest;
+  for (const auto& v : face.mesh.vertices) rest.push_back(v.p);
+  std::vector<render::Tri> tris;
+  for (const auto& t : face.mesh.triangles) tris.push_back(t.v);
+  const RatioExtractor ex(render(synth_frame(0, 0, 0, 0)), mesh_curves(face.mesh, rest), rest, tris);
+  const cv::Matx23d identity(1, 0, 0, 0, 1, 0);
+  const SynthFrame f = synth_frame(0.9, 0.8, 0.5, 1);
+  std::vector<cv::Point2f> d;
+  const cv::Mat img = render(f, &d);
+  cv::Mat T, E, X;
+  cv::warpAffine(truth_shading(*sy_, f.b, f.s), T, cv::Mat(ex.to_canonical()), ex.options().canonical, cv::INTER_LINEAR,
+                 cv::BORDER_REPLICATE);
+  ex.feri(img, identity, mesh_curves(face.mesh, d), E);
+  ex.eri(img, identity, d, X);
+  const cv::Mat& W = ex.reference_masks().W;
+  auto vec = [&](const cv::Mat& m) {
+    std::vector<float> v;
+    for (int y = 0; y < W.rows; ++y)
+      for (int x = 0; x < W.cols; ++x)
+        if (W.at<uchar>(y, x)) v.push_back(m.at<float>(y, x));
+    return Eigen::Map<Eigen::VectorXf>(v.data(), Eigen::Index(v.size())).eval();
+  };
+  const double ce = correlation(vec(X), vec(T)), cf = correlation(vec(E), vec(T));
+  std::printf("flat photo: exact-mesh ERI vs truth %.4f, FERI %.4f\n", ce, cf);
+  EXPECT_GE(ce, 0.99);
+  EXPECT_GE(cf, 0.93);
 }
 
 TEST(ModelFile, CorruptedAndTruncatedAreClearErrors) {
@@ -451,6 +500,7 @@ TEST(ModelFile, CorruptedAndTruncatedAreClearErrors) {
   EXPECT_EQ(back.pixels, m.pixels);
   EXPECT_EQ(back.components(), 2);
   EXPECT_EQ(back.info.source, "unit");
+  EXPECT_EQ(back.info.extraction, kFeriExtraction);
 
   auto message = [](const std::string& bytes) {
     try {
