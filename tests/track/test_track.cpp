@@ -608,8 +608,9 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
   // rhythms, at moderate, realistic amplitudes: the jaw up to 500 MNS units (the chin half
   // the mouth-nose distance down, a mouth opened for an "ah"), brows 150 ENS units, lip
   // corners stretched 120 MW units (inner 6/7 and outer 53/54 together, as every viseme and
-  // expression recipe moves them), upper eyelids 250 IRISD units down and up, head yaw 0.15
-  // rad (8.6 degrees) and roll 0.08 rad (4.6 degrees).
+  // expression recipe moves them), lip corners raised 250 MNS units (inner 12/13 and outer
+  // 59/60 together, on their own rhythm), upper eyelids 250 IRISD units down and up, head
+  // yaw 0.15 rad (8.6 degrees) and roll 0.08 rad (4.6 degrees).
   fap::Stream s;
   s.header.name = "closed-loop";
   s.header.rate = {25, 1};
@@ -625,6 +626,7 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
     for (int b : {31, 32, 33, 34}) f.set(b, std::round(ramp * 150 * std::sin(2 * M_PI * 0.45 * t)));
     for (int c : {6, 7, 53, 54}) f.set(c, std::round(ramp * 120 * std::sin(2 * M_PI * 0.3 * t + 1)));
     for (int c : {19, 20}) f.set(c, std::round(ramp * 250 * std::sin(2 * M_PI * 0.5 * t)));
+    for (int c : {12, 13, 59, 60}) f.set(c, std::round(ramp * 250 * std::sin(2 * M_PI * 0.4 * t + 0.5)));
     f.set(49, std::round(ramp * 15000 * std::sin(2 * M_PI * 0.25 * t)));
     f.set(50, std::round(ramp * 8000 * std::sin(2 * M_PI * 0.35 * t + 2)));
     s.frames.push_back(f);
@@ -637,37 +639,45 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
   fap::Stream back = fap::read_stream((d / "out.fap").string());
   ASSERT_EQ(back.frames.size(), s.frames.size());
   // Each FAP the file moves, with its RMS bar in its own units: 1.5 to 2 times the error
-  // measured on this file (for the encoder's and the shape predictor's variation; the
-  // tracker's variants tried measured up to jaw 59, brows 39-52, yaw 2267, corners 50), which
-  // is noted after each bar. Every one must also correlate at r >= 0.9 (measured 0.93-0.997).
-  // The recovered amplitudes are below the rendered ones (least-squares gain: jaw 1.0, roll
-  // 1.0, yaw 0.9, brows 0.75-0.85, corners 0.55-0.75): the 15 px flow window averages a
-  // corner's motion with the lip beside it, and dlib's brow landmarks sit under the glasses'
-  // rims. The open jaw's 49 units are 1.3 px on the default face's 26 px MNS. The eyelids
-  // come back at a third of their amplitude (the lid landmarks behind the glasses' rims, and
-  // 3.1/3.2 are the mean of two lid landmarks of which the renderer moves one by 0.8 and
-  // the other only through the spline), so their bars are wide.
-  // Measured but not checked (each run with the group added to this file): lip-corner raise
-  // 12/13/59/60 at 250 MNS units r 0.88-0.98, but with them the right corner's stretch
-  // (7, 54) drops to r 0.85-0.87 and the left eyelid to 0.90; inner lip middles 4/5 at 150
-  // MNS units r 0.76 / 0.80 (dlib leads there).
+  // measured on this file (for the encoder's and the shape predictor's variation), which is
+  // noted after each bar. Every one must also correlate at r >= 0.9 (measured 0.93-0.998).
+  // The slope of the recovered series against the original (least squares with an
+  // intercept) must lie in [min_slope, 1.25]: 0.75 where 0.81-0.95 was measured. Where the
+  // tracker is known to fall short, the bar only guards against a regression: the inner lip
+  // corners' stretch and raise (6, 12: 0.76-0.77) and the eyelids (19, 20: 0.40-0.43; the
+  // lid landmarks sit behind the glasses' rims, and 3.1/3.2 are the mean of two lid
+  // landmarks of which the renderer moves one by 0.8 and the other only through the
+  // spline: even the renderer's own landmark positions read 0.86). What remains below 1
+  // elsewhere: the one-euro smoothing's lag (without it r 0.95-1.0 and the slopes 3-5%
+  // higher, but franck's jitter doubles), and the flow window averaging a feature with the
+  // skin beside it that moves less.
+  // Measured but not checked: inner lip middles 4/5 at 150 MNS units r 0.74 / 0.31, slope
+  // 0.27 / 0.10 (dlib leads there, and both dlib and a colour edge find the lower lip at the
+  // top of the renderer's lower-teeth band, which grows with the opening: 66 follows the jaw
+  // at 0.7-0.8, and FAP 5 reads -0.2 x jaw; with the lips closed both FAPs barely change the
+  // picture: dlib and the flow read 0.05-0.15 of them).
   struct Bar {
     int fap;
     double rms;
+    double min_slope;
   };
-  const Bar bars[] = {{3, 80},      // open_jaw: 49.4
-                      {31, 45},     // raise_l_i_eyebrow: 22.6
-                      {32, 60},     // raise_r_i_eyebrow: 32.4
-                      {33, 45},     // raise_l_m_eyebrow: 27.6
-                      {34, 40},     // raise_r_m_eyebrow: 23.8
-                      {50, 1150},   // head_roll: 738 (0.42 degrees)
-                      {49, 2500},   // head_yaw: 1507 (0.86 degrees; it was 10808 with r 0.81)
-                      {53, 60},     // stretch_l_cornerlip_o: 39.2 (it was 120 with r -0.47)
-                      {54, 70},     // stretch_r_cornerlip_o: 44.5 (it was 68 with r 0.63)
-                      {6, 45},      // stretch_l_cornerlip: 29.6
-                      {7, 70},      // stretch_r_cornerlip: 44.1
-                      {19, 170},    // close_t_l_eyelid: 112 (gain 0.36)
-                      {20, 175}};   // close_t_r_eyelid: 116 (gain 0.34)
+  const Bar bars[] = {{3, 80, 0.75},      // open_jaw: 48.0, slope 0.91
+                      {31, 45, 0.75},     // raise_l_i_eyebrow: 24.0, 0.82
+                      {32, 45, 0.75},     // raise_r_i_eyebrow: 24.0, 0.83
+                      {33, 45, 0.75},     // raise_l_m_eyebrow: 22.4, 0.83
+                      {34, 40, 0.75},     // raise_r_m_eyebrow: 24.2, 0.83
+                      {50, 1150, 0.75},   // head_roll: 732 (0.42 degrees), 0.95
+                      {49, 2800, 0.75},   // head_yaw: 1756 (1.0 degree), 0.85
+                      {53, 30, 0.75},     // stretch_l_cornerlip_o: 14.2, 0.85 (it was 39 with slope 0.63)
+                      {54, 50, 0.75},     // stretch_r_cornerlip_o: 28.6, 0.83 (44.5, 0.54)
+                      {6, 45, 0.65},      // stretch_l_cornerlip: 25.7, 0.77
+                      {7, 70, 0.75},      // stretch_r_cornerlip: 44.9, 0.81 (44.1, 0.58)
+                      {12, 100, 0.65},    // raise_l_cornerlip: 54.8, 0.76
+                      {13, 85, 0.75},     // raise_r_cornerlip: 47.2, 0.82
+                      {59, 130, 0.75},    // raise_l_cornerlip_o: 71.7, 0.88
+                      {60, 70, 0.75},     // raise_r_cornerlip_o: 36.6, 0.86
+                      {19, 170, 0.3},     // close_t_l_eyelid: 106, 0.40
+                      {20, 170, 0.3}};    // close_t_r_eyelid: 104, 0.43
   for (const Bar& bar : bars) {
     const int k = bar.fap;
     std::vector<double> a, b;
@@ -680,14 +690,18 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
     for (size_t i = 0; i < a.size(); ++i) rms += (a[i] - b[i]) * (a[i] - b[i]);
     rms = std::sqrt(rms / double(a.size()));
     const double c = correlation(a, b);
-    // The gain of the recovered series against the original (least squares through 0).
+    // The slope of the recovered series against the original (least squares with an intercept).
+    const double ma = std::accumulate(a.begin(), a.end(), 0.0) / double(a.size());
+    const double mb = std::accumulate(b.begin(), b.end(), 0.0) / double(b.size());
     double ab = 0, aa = 0;
-    for (size_t i = 0; i < a.size(); ++i) ab += a[i] * b[i], aa += a[i] * a[i];
-    std::printf("closed loop FAP %d (%s): r = %.3f, rms = %.1f units, gain %.2f\n", k, fap::fap_info(k).name, c, rms,
-                aa > 0 ? ab / aa : 0.0);
+    for (size_t i = 0; i < a.size(); ++i) ab += (a[i] - ma) * (b[i] - mb), aa += (a[i] - ma) * (a[i] - ma);
+    const double slope = aa > 0 ? ab / aa : 0.0;
+    std::printf("closed loop FAP %d (%s): r = %.3f, rms = %.1f units, slope %.2f\n", k, fap::fap_info(k).name, c, rms, slope);
     RecordProperty("closed_loop_r_" + std::to_string(k), std::to_string(c));
     EXPECT_GE(c, 0.9) << "FAP " << k << " " << fap::fap_info(k).name;
     EXPECT_LE(rms, bar.rms) << "FAP " << k << " " << fap::fap_info(k).name;
+    EXPECT_GE(slope, bar.min_slope) << "FAP " << k << " " << fap::fap_info(k).name;
+    EXPECT_LE(slope, 1.25) << "FAP " << k << " " << fap::fap_info(k).name;
   }
   fs::remove_all(d);
 }
