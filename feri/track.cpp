@@ -271,10 +271,17 @@ std::vector<cv::Point2f> stabilise(std::span<const cv::Point2f> frame, std::span
 NeutralPose::NeutralPose(std::span<const cv::Point2f> neutral) : neutral_(neutral.begin(), neutral.end()) {
   if (neutral.size() != size_t(render::kNumLandmarks)) throw std::invalid_argument("expected 68 landmarks");
   const render::MeshTemplate& t = render::mesh_template();
-  const double iod = std::max(1e-6, inter_ocular(neutral));
+  // The template's depths scaled as the renderer's fit scales them (render/fit.cpp): by the
+  // similarity from the template's landmark vertices to the landmarks, not by the eye
+  // centres' distance (5% larger on the default face, which read yaw 5% low).
+  std::vector<cv::Point2f> from, to;
+  for (const render::TemplateVertex& v : t.vertices)
+    if (v.landmark >= 0 && v.landmark < render::kNumLandmarks)
+      from.emplace_back(float(v.p.x), float(v.p.y)), to.push_back(neutral[size_t(v.landmark)]);
+  const double scale = from.size() >= 2 ? fit_similarity(from, to).scale() : inter_ocular(neutral);
   depth_.assign(neutral.size(), 0.f);
   for (const render::TemplateVertex& v : t.vertices)
-    if (v.landmark >= 0 && v.landmark < render::kNumLandmarks) depth_[size_t(v.landmark)] = float(v.depth * iod);
+    if (v.landmark >= 0 && v.landmark < render::kNumLandmarks) depth_[size_t(v.landmark)] = float(v.depth * scale);
   for (int i : kRigid) centre_ += cv::Point2d(neutral[size_t(i)]);
   centre_ *= 1.0 / double(std::size(kRigid));
 }

@@ -211,8 +211,9 @@ Encoded encode_track(const Track& track, int64_t neutral = -1, bool round = true
 std::vector<cv::Point2f> stabilise(std::span<const cv::Point2f> frame, std::span<const cv::Point2f> neutral);
 
 // Head pose of a frame relative to the neutral frame, in the renderer's own model
-// (render::Deformer): every landmark has the mesh template's depth (inter-ocular distances
-// towards the viewer, times the neutral frame's IOD), and a frame is the neutral landmarks
+// (render::Deformer): every landmark has the mesh template's depth (template units towards
+// the viewer, times the scale of the similarity from the template's landmark vertices to
+// the neutral landmarks, as render/fit.cpp scales them), and a frame is the neutral landmarks
 // turned by yaw and pitch through those depths (weak perspective: x cos yaw + depth sin yaw,
 // y cos pitch + depth sin pitch), rolled in the image plane, scaled and moved:
 //   p = scale R(roll) (x cos(yaw) + d sin(yaw), y cos(pitch) + d sin(pitch)) + t

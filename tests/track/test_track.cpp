@@ -667,7 +667,7 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
                       {33, 45, 0.75},     // raise_l_m_eyebrow: 22.4, 0.83
                       {34, 40, 0.75},     // raise_r_m_eyebrow: 24.2, 0.83
                       {50, 1150, 0.75},   // head_roll: 732 (0.42 degrees), 0.95
-                      {49, 2800, 0.75},   // head_yaw: 1756 (1.0 degree), 0.85
+                      {49, 2200, 0.75},   // head_yaw: 1363 (0.78 degrees), 0.90 (0.85 with the depths scaled by the IOD)
                       {53, 30, 0.75},     // stretch_l_cornerlip_o: 14.2, 0.85 (it was 39 with slope 0.63)
                       {54, 50, 0.75},     // stretch_r_cornerlip_o: 28.6, 0.83 (44.5, 0.54)
                       {6, 45, 0.65},      // stretch_l_cornerlip: 25.7, 0.77
