@@ -383,6 +383,18 @@ struct Reader::Impl {
     return int(v);
   }
 
+  // Where FAP i+1's value is on the value line starting at p (for a message's column; the
+  // fast path does not keep it): after the frame number, FAP 1's 4 and FAP 2's 6 fields
+  // and one token per low-level FAP the mask sets before it.
+  static const char* value_token(const char* p, const char* e, const Frame& f, int i) {
+    int skip = 1 + (f.mask[0] ? 4 : 0) + (f.mask[1] ? 6 : 0);
+    for (int k = 2; k < i; ++k) skip += f.mask[size_t(k)];
+    for (;; p = token_end(p, e)) {
+      while (p < e && is_space(*p)) ++p;
+      if (skip-- == 0 || p == e) return p;
+    }
+  }
+
   void read_values(const char* p, const char* e, Frame& f) {
     const char* const b0 = p;
     const char* s = p;
@@ -457,7 +469,7 @@ struct Reader::Impl {
       for (int i = 2; i < kNumFaps; ++i)
         if (f.mask[size_t(i)] && f.v[size_t(i)] < 0 && !fap_table()[size_t(i)].bidirectional)
           deviation(7, "FAP " + std::to_string(i + 1) + " (" + fap_table()[size_t(i)].name + ") is unidirectional but " +
-                           format_g(f.v[size_t(i)]), s);
+                           format_g(f.v[size_t(i)]), value_token(b0, e, f, i));
   }
 
   // Bit i set: FAP i+1 is unidirectional (values below 0 are a deviation).

@@ -273,7 +273,13 @@ TEST(Reader, NegativeUnidirectionalFapIsAWarning) {
   ASSERT_EQ(p.warnings.size(), 1u);
   EXPECT_EQ(p.warnings[0].code, "W07");
   EXPECT_NE(p.warnings[0].message.find("open_jaw"), std::string::npos) << p.warnings[0].message;
+  EXPECT_EQ(p.warnings[0].column, 3);  // at the value, not the frame number
   EXPECT_EQ(p.stream.frames[0].value(3), -5);  // kept as written
+  // Past FAP 1's and 2's fields and the FAPs before it.
+  const std::string u = "2.1 u 25 1\n" + mask({1, 2, 3, 41}) + "\n12 0 0 0 0  1 2 0 0 0 0  4 -7\n";
+  const auto q = parse(u);
+  ASSERT_EQ(q.warnings.size(), 1u);
+  EXPECT_EQ(q.warnings[0].column, 28);
   EXPECT_EQ(error_of(t, true).code, "W07");
 }
 
