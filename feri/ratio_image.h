@@ -32,6 +32,7 @@
 #include <vector>
 
 #include "feri/masks.h"
+#include "feri/mesh_map.h"
 #include "render/warp.h"
 
 namespace feri {
@@ -60,14 +61,6 @@ cv::Matx23d canonical_transform(const FeatureCurves& reference_curves, cv::Size 
 cv::Matx23d compose(const cv::Matx23d& second, const cv::Matx23d& first);  // second after first
 cv::Point2f apply(const cv::Matx23d& m, cv::Point2f p);
 cv::Matx23d invert(const cv::Matx23d& m);  // the inverse affine map
-
-// Calls fn(x, y, u, v) for every pixel centre (x, y) inside `clip` covered by a triangle
-// of the mesh at positions `dst`, with (u, v) the same point mapped by that triangle's
-// affine map onto the positions `src`. Spans are half-open on both axes (top-left rule),
-// so pixels on an edge shared by two triangles are visited once.
-template <class Fn>
-void for_each_mapped_pixel(std::span<const cv::Point2f> dst, std::span<const cv::Point2f> src,
-                           std::span<const render::Tri> tris, cv::Rect clip, Fn&& fn);
 
 // Bilinear sample of a CV_32F image, coordinates clamped to the image.
 inline float sample_bilinear(const cv::Mat& img, float u, float v) {
@@ -134,46 +127,5 @@ class RatioExtractor {
   Masks masks_r_;
   cv::Mat luma_r_, flow_weight_, flow_norm_;
 };
-
-// ---------------------------------------------------------------------------------------
-
-template <class Fn>
-void for_each_mapped_pixel(std::span<const cv::Point2f> dst, std::span<const cv::Point2f> src,
-                           std::span<const render::Tri> tris, cv::Rect clip, Fn&& fn) {
-  for (const render::Tri& t : tris) {
-    const cv::Point2f p[3] = {dst[size_t(t[0])], dst[size_t(t[1])], dst[size_t(t[2])]};
-    const cv::Point2f s[3] = {src[size_t(t[0])], src[size_t(t[1])], src[size_t(t[2])]};
-    const double d00 = p[1].x - p[0].x, d01 = p[2].x - p[0].x, d10 = p[1].y - p[0].y, d11 = p[2].y - p[0].y;
-    const double det = d00 * d11 - d01 * d10;
-    if (std::abs(det) < 1e-9) continue;
-    const double i00 = d11 / det, i01 = -d01 / det, i10 = -d10 / det, i11 = d00 / det;
-    const double s00 = s[1].x - s[0].x, s01 = s[2].x - s[0].x, s10 = s[1].y - s[0].y, s11 = s[2].y - s[0].y;
-    // src = A (dst - p0) + s0
-    const double a00 = s00 * i00 + s01 * i10, a01 = s00 * i01 + s01 * i11;
-    const double a10 = s10 * i00 + s11 * i10, a11 = s10 * i01 + s11 * i11;
-    const float ymin = std::min({p[0].y, p[1].y, p[2].y}), ymax = std::max({p[0].y, p[1].y, p[2].y});
-    const int y0 = std::max(clip.y, int(std::ceil(ymin))), y1 = std::min(clip.y + clip.height, int(std::ceil(ymax)));
-    for (int y = y0; y < y1; ++y) {
-      const float fy = float(y);
-      float xs[2];
-      int n = 0;
-      for (int e = 0; e < 3 && n < 2; ++e) {
-        cv::Point2f a = p[e], b = p[(e + 1) % 3];
-        if (a.y == b.y) continue;
-        if (a.y > b.y || (a.y == b.y && a.x > b.x)) std::swap(a, b);
-        if (fy < a.y || fy >= b.y) continue;
-        xs[n++] = a.x + (fy - a.y) * (b.x - a.x) / (b.y - a.y);
-      }
-      if (n < 2) continue;
-      if (xs[0] > xs[1]) std::swap(xs[0], xs[1]);
-      const int x0 = std::max(clip.x, int(std::ceil(xs[0]))), x1 = std::min(clip.x + clip.width, int(std::ceil(xs[1])));
-      if (x0 >= x1) continue;
-      const double dx0 = x0 - p[0].x, dy = y - p[0].y;
-      float u = float(a00 * dx0 + a01 * dy + s[0].x), v = float(a10 * dx0 + a11 * dy + s[0].y);
-      const float du = float(a00), dv = float(a10);
-      for (int x = x0; x < x1; ++x, u += du, v += dv) fn(x, y, u, v);
-    }
-  }
-}
 
 }  // namespace feri

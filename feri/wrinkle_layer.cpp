@@ -22,52 +22,6 @@ namespace {
 
 constexpr int kMaskSamples = MaskOptions{}.samples;
 
-// Calls span(y, x0, x1, u, v, du, dv) for every row span of every triangle inside `clip`:
-// pixel centres x0..x1-1 of row y, the first mapped to (u, v) and each next one (du, dv)
-// further. The spans are for_each_mapped_pixel's (ratio_image.h) exactly: the same
-// top-left rule and arithmetic, with the per-pixel work left to the caller's inner loop.
-template <class Fn>
-void for_each_mapped_span(std::span<const cv::Point2f> dst, std::span<const cv::Point2f> src, const render::Tri& t,
-                          cv::Rect clip, Fn&& span) {
-  const cv::Point2f p[3] = {dst[size_t(t[0])], dst[size_t(t[1])], dst[size_t(t[2])]};
-  const float ymin = std::min({p[0].y, p[1].y, p[2].y}), ymax = std::max({p[0].y, p[1].y, p[2].y});
-  const int y0 = std::max(clip.y, int(std::ceil(ymin))), y1 = std::min(clip.y + clip.height, int(std::ceil(ymax)));
-  if (y0 >= y1) return;
-  const cv::Point2f s[3] = {src[size_t(t[0])], src[size_t(t[1])], src[size_t(t[2])]};
-  const double d00 = p[1].x - p[0].x, d01 = p[2].x - p[0].x, d10 = p[1].y - p[0].y, d11 = p[2].y - p[0].y;
-  const double det = d00 * d11 - d01 * d10;
-  if (std::abs(det) < 1e-9) return;
-  const double i00 = d11 / det, i01 = -d01 / det, i10 = -d10 / det, i11 = d00 / det;
-  const double s00 = s[1].x - s[0].x, s01 = s[2].x - s[0].x, s10 = s[1].y - s[0].y, s11 = s[2].y - s[0].y;
-  const double a00 = s00 * i00 + s01 * i10, a01 = s00 * i01 + s01 * i11;
-  const double a10 = s10 * i00 + s11 * i10, a11 = s10 * i01 + s11 * i11;
-  // The two edges crossing a row: with the corners sorted by y (q0 <= q1 <= q2), q0-q2 and
-  // q0-q1 above q1, q0-q2 and q1-q2 from q1 on. for_each_mapped_pixel finds the same two by
-  // testing all three per row, and computes each crossing with the same expression from the
-  // edge's upper end.
-  cv::Point2f q[3] = {p[0], p[1], p[2]};
-  if (q[1].y < q[0].y) std::swap(q[0], q[1]);
-  if (q[2].y < q[1].y) std::swap(q[1], q[2]);
-  if (q[1].y < q[0].y) std::swap(q[0], q[1]);
-  auto cross = [](const cv::Point2f& a, const cv::Point2f& b, float fy) {
-    return a.x + (fy - a.y) * (b.x - a.x) / (b.y - a.y);
-  };
-  for (int y = y0; y < y1; ++y) {
-    const float fy = float(y);
-    float xs[2] = {cross(q[0], q[2], fy), fy < q[1].y ? cross(q[0], q[1], fy) : cross(q[1], q[2], fy)};
-    if (xs[0] > xs[1]) std::swap(xs[0], xs[1]);
-    const int x0 = std::max(clip.x, int(std::ceil(xs[0]))), x1 = std::min(clip.x + clip.width, int(std::ceil(xs[1])));
-    if (x0 >= x1) continue;
-    const double dx0 = x0 - p[0].x, dy = y - p[0].y;
-    span(y, x0, x1, float(a00 * dx0 + a01 * dy + s[0].x), float(a10 * dx0 + a11 * dy + s[0].y), float(a00),
-         float(a10));
-  }
-}
-
-}  // namespace
-
-namespace {
-
 // sample_bilinear (ratio_image.h) for a point that needs no clamping: the same arithmetic.
 inline float bilinear_inside(const float* r0, size_t stride, float u, float v) {
   const int xi = int(u), yi = int(v);
