@@ -111,6 +111,9 @@ RatioExtractor::RatioExtractor(const cv::Mat& ref_bgr, const FeatureCurves& ref_
   }
   rows_ = rows_ * solve_;  // pixels x n: each pixel's displacement per control displacement
   masks_r_.W.convertTo(flow_weight_, CV_32F, 1.0 / 255);
+  grid_x_.create(o.canonical, CV_32F), grid_y_.create(o.canonical, CV_32F);
+  for (int y = 0; y < o.canonical.height; ++y)
+    for (int x = 0; x < o.canonical.width; ++x) grid_x_.at<float>(y, x) = float(x), grid_y_.at<float>(y, x) = float(y);
   if (o.flow_sigma > 0 && o.flow_iterations > 0) cv::GaussianBlur(flow_weight_, flow_norm_, {0, 0}, o.flow_sigma);
 }
 
@@ -125,20 +128,20 @@ void RatioExtractor::align(const FeatureCurves& curves, const cv::Mat& full, con
   // The refinement f: reference pixel x sits at x + f(x) in the frame aligned by the curves,
   // so in the frame's canonical coordinates at p + D(p), p = x + f(x).
   cv::Mat fx = cv::Mat::zeros(cs, CV_32F), fy = cv::Mat::zeros(cs, CV_32F);
-  cv::Mat a(cs, CV_32F), r(cs, CV_32F), shading, ref8, a8, flow, num, inc, ch[2];
-  const cv::Mat& W = masks_r_.W;
+  cv::Mat a, r, shading, ref8, a8, flow, num, inc, ch[2], px, py, qx, qy, mx, my;
   for (int it = 0; it < opt_.flow_iterations && opt_.flow_sigma > 0; ++it) {
-    for (int y = 0; y < cs.height; ++y) {
-      float* ar = a.ptr<float>(y);
-      float* rr = r.ptr<float>(y);
-      const float* yr = luma_r_.ptr<float>(y);
-      for (int x = 0; x < cs.width; ++x) {
-        const float ux = float(x) + fx.at<float>(y, x), uy = float(y) + fy.at<float>(y, x);
-        const cv::Point2f q = apply(minv, {ux + sample_bilinear(dx, ux, uy), uy + sample_bilinear(dy, ux, uy)});
-        ar[x] = sample_bilinear(full, q.x, q.y);
-        rr[x] = W.at<uchar>(y, x) && yr[x] >= dark_ && ar[x] >= dark_ ? std::clamp(ar[x] / yr[x], opt_.min_ratio, opt_.max_ratio) : 1.0f;
-      }
-    }
+    // The frame aligned by the curves and the flow so far (cv::remap: this image only steers
+    // the flow; the ratios below are sampled in floating point).
+    px = grid_x_ + fx, py = grid_y_ + fy;
+    cv::remap(dx, qx, px, py, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    cv::remap(dy, qy, px, py, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    qx += px, qy += py;
+    mx = qx * minv(0, 0) + qy * minv(0, 1) + minv(0, 2);
+    my = qx * minv(1, 0) + qy * minv(1, 1) + minv(1, 2);
+    cv::remap(full, a, mx, my, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    cv::divide(a, luma_r_, r);
+    r = cv::min(cv::max(r, opt_.min_ratio), opt_.max_ratio);
+    r.setTo(1.0f, (a < dark_) | (luma_r_ < dark_) | (masks_r_.W == 0));
     // The shading found so far (R, smoothed) put onto the reference: brightness constancy
     // then holds for the wrinkles too, and the flow sees only the texture's remaining shift.
     // Without it the flow moves the texture onto the wrinkles (measured on the synthetic
@@ -147,7 +150,7 @@ void RatioExtractor::align(const FeatureCurves& curves, const cv::Mat& full, con
     cv::GaussianBlur(r, shading, {0, 0}, opt_.flow_shading_sigma);
     cv::Mat(luma_r_.mul(shading)).convertTo(ref8, CV_8U);
     a.convertTo(a8, CV_8U);
-    cv::calcOpticalFlowFarneback(ref8, a8, flow, 0.5, 3, 9, 3, 5, 1.1, 0);
+    cv::calcOpticalFlowFarneback(ref8, a8, flow, 0.5, 2, 9, 2, 5, 1.1, 0);
     // Smoothed over W_R only (normalised convolution): the features change shape, and a flow
     // as fine as the wrinkles would explain them away as motion.
     cv::split(flow, ch);
@@ -159,8 +162,8 @@ void RatioExtractor::align(const FeatureCurves& curves, const cv::Mat& full, con
   }
   where.resize(w_pixels_.size());
   for (size_t i = 0; i < w_pixels_.size(); ++i) {
-    const int px = w_pixels_[i] % cs.width, py = w_pixels_[i] / cs.width;
-    const float ux = float(px) + fx.at<float>(py, px), uy = float(py) + fy.at<float>(py, px);
+    const int x = w_pixels_[i] % cs.width, y = w_pixels_[i] / cs.width;
+    const float ux = float(x) + fx.at<float>(y, x), uy = float(y) + fy.at<float>(y, x);
     where[i] = {ux + sample_bilinear(dx, ux, uy), uy + sample_bilinear(dy, ux, uy)};
   }
 }
@@ -177,7 +180,8 @@ void RatioExtractor::prefiltered_luma(const cv::Mat& bgr, const cv::Matx23d& m, 
 // is, as the reference was sampled: resampling the frame in the canonical frame first blurs
 // its texture more than the reference's, and every texture edge shows in R (measured on the
 // synthetic performer under full motion: the exact-mesh ERI's correlation with the truth
-// 0.56 -> 0.71).
+// 0.48 -> 0.71; the relative dark guard then takes it to 0.85, the grace_hopper hat's dark
+// weave being the rest).
 void RatioExtractor::feri(const cv::Mat& bgr, const cv::Matx23d& to_ref, const FeatureCurves& curves, cv::Mat& R) const {
   const cv::Matx23d m = compose(canon_, to_ref);
   cv::Mat full;

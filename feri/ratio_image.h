@@ -125,7 +125,7 @@ class RatioExtractor {
   std::vector<cv::Point2f> mesh_c_;
   std::vector<render::Tri> tris_;
   Masks masks_r_;
-  cv::Mat luma_r_, flow_weight_, flow_norm_;
+  cv::Mat luma_r_, flow_weight_, flow_norm_, grid_x_, grid_y_;
 };
 
 }  // namespace feri

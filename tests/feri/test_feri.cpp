@@ -427,9 +427,10 @@ TEST_F(SyntheticPerformer, PredictedFeriMatchesTruthOnHeldOutFaps) {
 // Under the full motion of the FAPs, the FERI is limited by how well the frame is aligned to
 // the reference: on this grainy, wrinkled photo a texture shift of a few tenths of a pixel
 // is as strong as the shading. Measured (corr(predicted, truth)): stabilised only 0.09,
-// curves only 0.26, curves and flow 0.47; the rigid ERI with the renderer's own mesh, which
-// has no alignment error, 0.85 against the truth as extracted (0.59 before the frame was
-// sampled once at full resolution). The 0.9 stays out of reach at this motion.
+// curves only 0.25, curves and flow 0.47. The rigid ERI with the renderer's own mesh (no
+// alignment error) against the truth as extracted: 0.85 (0.48 when the frame was resampled
+// in the canonical frame before the mesh sampled it, 0.71 sampled once with the old absolute
+// dark guard of 10). The 0.9 stays out of reach at this motion.
 TEST_F(SyntheticPerformer, AlignmentUnderFullMotion) {
   motion_ = 1.0;
   const SyntheticRun flow = train({});
