@@ -529,7 +529,10 @@ struct Tracker::Impl {
         if (!status[i]) r.flow[i] = s(from_lm[i]);
       r.box_c = s(from_box_c);
       r.box_s = float(from_box_s * s.scale());
-      const double ratio = inter_ocular(r.flow) / std::max(1e-6, inter_ocular(from_lm));
+      // The scale check on the similarity of all the rigid landmarks that tracked: the eye
+      // centres' distance (means of the eye contours, with the lids) fell to half in one
+      // frame on blinks in franck (three losses in 1200 frames), the nose held.
+      const double ratio = s.scale();
       r.lost = ratio < 0.7 || ratio > 1.4;
     }
     if (!r.lost) {
