@@ -106,7 +106,7 @@ Action setup_train(CLI::App& app) {
       ->check(CLI::Range(0.0, 1.0));
   app.add_option("--folds", a->folds, "Cross-validation folds for the SVR hyper-parameters (default 3)")->check(CLI::Range(2, 20));
   app.add_flag("--no-eri", a->no_eri, "Skip the rigid ERI baseline comparison");
-  app.add_option("--align", a->align, "FERI alignment to the neutral frame: curves (default) or none (pose only)")
+  app.add_option("--align", a->align, "FERI alignment to the neutral frame: curves (default: the seven curves, refined by a smooth optical flow) or none (pose only)")
       ->check(CLI::IsMember({"curves", "none"}));
   app.add_flag("--progress", a->progress, "Show the progress bar even when standard error is not a terminal");
   app.add_flag("-q,--quiet", a->quiet, "No progress bar and no summary");
