@@ -116,6 +116,10 @@ constexpr ModelPoint kFace3d[] = {
     {28, 0, 10, -9},  {29, 0, 22, -16}, {30, 0, 34, -24}, {31, -13, 42, -6}, {32, -7, 44, -11},
     {33, 0, 45, -14}, {34, 7, 44, -11}, {35, 13, 42, -6},
 };
+// 27, the top of the nose bridge, moves with the brows (the renderer moves it 3 px with a
+// 9 px brow raise, as the skin there does), so the pose takes part of a brow raise away
+// (closed loop brow slope 0.82; 0.87-0.89 without 27 in NeutralPose). It stays: without
+// it the eyelids' r fell from 0.94-0.96 to 0.88 (other motion leaking into the lid points).
 constexpr int kRigid[] = {36, 39, 42, 45, 27, 28, 29, 30, 31, 32, 33, 34, 35};
 
 HeadPose pose_from(std::span<const cv::Point2f> lm, cv::Size image, cv::Mat* rvec, cv::Mat* tvec, bool guess) {
