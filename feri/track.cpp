@@ -227,32 +227,6 @@ EdgeCurves edge_curves(std::span<const cv::Point2f> lm) {
   return out;
 }
 
-double Similarity::scale() const { return std::hypot(a, b); }
-double Similarity::angle() const { return std::atan2(b, a); }
-
-Similarity fit_similarity(std::span<const cv::Point2f> src, std::span<const cv::Point2f> dst, std::span<const int> idx) {
-  const size_t n = idx.empty() ? src.size() : idx.size();
-  auto at = [&](std::span<const cv::Point2f> v, size_t k) { return v[idx.empty() ? k : size_t(idx[k])]; };
-  double sx = 0, sy = 0, dx = 0, dy = 0;
-  for (size_t k = 0; k < n; ++k) {
-    sx += at(src, k).x, sy += at(src, k).y, dx += at(dst, k).x, dy += at(dst, k).y;
-  }
-  sx /= double(n), sy /= double(n), dx /= double(n), dy /= double(n);
-  double num_a = 0, num_b = 0, den = 0;
-  for (size_t k = 0; k < n; ++k) {
-    const double px = at(src, k).x - sx, py = at(src, k).y - sy;
-    const double qx = at(dst, k).x - dx, qy = at(dst, k).y - dy;
-    num_a += px * qx + py * qy;
-    num_b += px * qy - py * qx;
-    den += px * px + py * py;
-  }
-  Similarity s;
-  if (den > 0) s.a = num_a / den, s.b = num_b / den;
-  s.tx = dx - (s.a * sx - s.b * sy);
-  s.ty = dy - (s.b * sx + s.a * sy);
-  return s;
-}
-
 std::span<const int> rigid_landmarks() { return kRigid; }
 
 double inter_ocular(std::span<const cv::Point2f> lm) { return norm(eye_left(lm) - eye_right(lm)); }

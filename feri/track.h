@@ -35,6 +35,7 @@
 #include "fap/fap.h"
 #include "feri/one_euro.h"
 #include "render/landmarks.h"
+#include "render/similarity.h"
 
 namespace feri {
 
@@ -67,18 +68,10 @@ EdgeCurves edge_curves(std::span<const cv::Point2f> landmarks);
 // ---------------------------------------------------------------------------------------
 // Geometry
 
-// x' = a x - b y + tx, y' = b x + a y + ty (rotation, uniform scale, translation).
-struct Similarity {
-  double a = 1, b = 0, tx = 0, ty = 0;
-  cv::Point2f operator()(cv::Point2f p) const {
-    return {float(a * p.x - b * p.y + tx), float(b * p.x + a * p.y + ty)};
-  }
-  double scale() const;
-  double angle() const;  // radians, image orientation
-};
-// Least-squares similarity taking src[i] to dst[i] for i in `indices` (all when empty).
-Similarity fit_similarity(std::span<const cv::Point2f> src, std::span<const cv::Point2f> dst,
-                          std::span<const int> indices = {});
+// The least-squares similarity (render/similarity.h): the stabilisation fits it on the
+// rigid landmarks.
+using render::Similarity;
+using render::fit_similarity;
 // The rigid landmarks the stabilisation uses: eye corners and the nose.
 std::span<const int> rigid_landmarks();
 

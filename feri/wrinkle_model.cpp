@@ -390,8 +390,6 @@ WrinkleModel WrinkleTrainer::finish(const std::function<void(int, int)>& progres
 namespace feri {
 namespace {
 
-cv::Matx23d to_matx(const Similarity& s) { return {s.a, -s.b, s.tx, s.b, s.a, s.ty}; }
-
 std::vector<cv::Point2f> vertices_of(const render::Mesh& m) {
   std::vector<cv::Point2f> v;
   for (const auto& mv : m.vertices) v.push_back(mv.p);
@@ -465,7 +463,7 @@ VideoTrainResult train_from_video(const std::string& video, const render::Landma
       const TrackedFrame& tf = track->frames[size_t(i)];
       if (!tf.found) continue;
       const cv::Matx23d to_ref =
-          to_matx(fit_similarity(tf.landmarks, track->frames[size_t(neutral)].landmarks, rigid_landmarks()));
+          fit_similarity(tf.landmarks, track->frames[size_t(neutral)].landmarks, rigid_landmarks()).matrix();
       // The mesh for the rigid ERI: deformed in the reference pose, mapped back into the frame.
       fap::Frame pose_free = g;
       for (int k : {48, 49, 50}) pose_free.v[size_t(k - 1)] = 0;
@@ -475,7 +473,7 @@ VideoTrainResult train_from_video(const std::string& video, const render::Landma
       trainer.add(img, to_ref, FeatureCurves(tf.curves), mesh, g);
     } else {
       deformer.deform(g, mesh);
-      const cv::Matx23d to_ref = to_matx(fit_similarity(mesh, rest));
+      const cv::Matx23d to_ref = fit_similarity(mesh, rest).matrix();
       trainer.add(img, to_ref, mesh_curves(face.mesh, mesh), mesh, g);
     }
     if (o.progress) o.progress("extract", i + 1 - o.first, end - o.first);
