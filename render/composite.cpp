@@ -46,6 +46,31 @@ bool triangle_mask(const std::vector<int>& tris, const Mesh& mesh, const std::ve
   return cv::countNonZero(mask) > 0;
 }
 
+// A 3x3 Gaussian (sigma 0.8) of a small 8-bit mask, borders reflected as OpenCV's
+// default. By hand because cv::GaussianBlur hands even a 60x30 mask to OpenCV's thread
+// pool, whose workers then spin: 60-90 us of CPU per rendered frame (BM_Render).
+void soft_edge(const cv::Mat& mask, cv::Mat& alpha) {
+  static const float k0 = [] {
+    const cv::Mat k = cv::getGaussianKernel(3, 0.8, CV_32F);
+    return k.at<float>(0);
+  }();
+  const float k1 = 1 - 2 * k0;
+  const int w = mask.cols, h = mask.rows;
+  auto reflect = [](int i, int n) { return n == 1 ? 0 : (i < 0 ? 1 : (i >= n ? n - 2 : i)); };
+  cv::Mat rows(h, w, CV_32F);
+  for (int y = 0; y < h; ++y) {
+    const uchar* m = mask.ptr<uchar>(y);
+    float* r = rows.ptr<float>(y);
+    for (int x = 0; x < w; ++x) r[x] = k0 * m[reflect(x - 1, w)] + k1 * m[x] + k0 * m[reflect(x + 1, w)];
+  }
+  alpha.create(h, w, CV_8U);
+  for (int y = 0; y < h; ++y) {
+    const float *a = rows.ptr<float>(reflect(y - 1, h)), *b = rows.ptr<float>(y), *c = rows.ptr<float>(reflect(y + 1, h));
+    uchar* o = alpha.ptr<uchar>(y);
+    for (int x = 0; x < w; ++x) o[x] = cv::saturate_cast<uchar>(k0 * a[x] + k1 * b[x] + k0 * c[x]);
+  }
+}
+
 }  // namespace
 
 Compositor::Compositor(const FaceModel& face, const cv::Mat& photo, int threads)
@@ -158,7 +183,7 @@ void Compositor::composite_mouth(const std::vector<cv::Point2f>& deformed, cv::M
   if (!triangle_mask(mouth_tris_, mesh_, deformed, out.size(), box, mask)) return;
   // Soft edge: a small blur of the mask is the alpha.
   cv::Mat alpha;
-  cv::GaussianBlur(mask, alpha, cv::Size(3, 3), 0.8);
+  soft_edge(mask, alpha);
   const float upper_max = mouth_width_ * 0.10f, lower_max = mouth_width_ * 0.06f;
   const float cx = box.width * 0.5f;
   for (int x = 0; x < box.width; ++x) {
