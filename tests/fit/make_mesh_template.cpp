@@ -187,7 +187,7 @@ int main() {
 
   MeshTemplate t;
   t.name = "feri-face-mesh";
-  t.version = 2;
+  t.version = 3;
   t.num_spokes = S;
   t.ring_t = {0.3, 0.65};
   t.spoke_vertices.assign(S, {-1, -1, -1, -1});
@@ -310,7 +310,12 @@ int main() {
     if (cv::pointPolygonTest(outline_poly, c, false) < 0) continue;
     interior.push_back(tr);
   }
-  recover_edges(interior, lay, t.curves);
+  // The inner lips' polygon too, so that the mouth region is exactly its inside (without it
+  // Delaunay joined the outer upper-lip vertices 49/53 to the lower inner lip, and the drawn
+  // mouth opening reached into the upper lip by the corners).
+  Curves edges = t.curves;
+  edges["inner_lips"] = {60, 61, 62, 63, 64, 65, 66, 67};
+  recover_edges(interior, lay, edges);
   for (Triangle& tr : interior) {
     cv::Point2f c = (to_px(lay[tr.v[0]]) + to_px(lay[tr.v[1]]) + to_px(lay[tr.v[2]])) * (16.f / 3);
     tr.region = cv::pointPolygonTest(mouth_poly, c, false) > 0 ? Region::MouthInterior
