@@ -454,23 +454,26 @@ struct Tracker::Impl {
     auto in_small = [&](size_t i) {
       return i < nl && i >= 17 && std::find(std::begin(kRigid), std::end(kRigid), int(i)) == std::end(kRigid);
     };
-    std::vector<cv::Point2f> pa, pb, na, nb;  // a: small window, b: kWin
-    for (size_t i = 0; i < nl; ++i) (in_small(i) ? pa : pb).push_back(from_lm[i]);
-    pb.insert(pb.end(), from_dense.begin(), from_dense.end());
-    std::vector<uchar> sa, sb;
-    std::vector<float> err;
-    cv::calcOpticalFlowPyrLK(from_pyr, r.pyr, pa, na, sa, err, small, kLevels, term);
-    cv::calcOpticalFlowPyrLK(from_pyr, r.pyr, pb, nb, sb, err, kWin, kLevels, term);
-    // Back in one order: landmarks, then curve points.
-    std::vector<cv::Point2f> next(nl + from_dense.size());
-    std::vector<uchar> status(next.size());
-    {
-      size_t a = 0, b = 0;
-      for (size_t i = 0; i < next.size(); ++i) {
-        if (in_small(i)) next[i] = na[a], status[i] = sa[a], ++a;
-        else next[i] = nb[b], status[i] = sb[b], ++b;
-      }
-    }
+    // Points (landmarks first) from pyramid `a` to `b`, each with its group's window; the
+    // results in the points' order.
+    auto flow = [&](const std::vector<cv::Mat>& a, const std::vector<cv::Mat>& b, const std::vector<cv::Point2f>& pts,
+                    std::vector<cv::Point2f>& next, std::vector<uchar>& status) {
+      std::vector<cv::Point2f> pts_s, pts_l, next_s, next_l;
+      for (size_t i = 0; i < pts.size(); ++i) (in_small(i) ? pts_s : pts_l).push_back(pts[i]);
+      std::vector<uchar> st_s, st_l;
+      std::vector<float> err;
+      cv::calcOpticalFlowPyrLK(a, b, pts_s, next_s, st_s, err, small, kLevels, term);
+      cv::calcOpticalFlowPyrLK(a, b, pts_l, next_l, st_l, err, kWin, kLevels, term);
+      next.resize(pts.size());
+      status.resize(pts.size());
+      for (size_t i = 0, j_s = 0, j_l = 0; i < pts.size(); ++i)
+        if (in_small(i)) next[i] = next_s[j_s], status[i] = st_s[j_s], ++j_s;
+        else next[i] = next_l[j_l], status[i] = st_l[j_l], ++j_l;
+    };
+    std::vector<cv::Point2f> pts = from_lm, next;
+    pts.insert(pts.end(), from_dense.begin(), from_dense.end());
+    std::vector<uchar> status;
+    flow(from_pyr, r.pyr, pts, next, status);
     std::vector<int> good;
     int good_lm = 0;
     for (size_t i = 0; i < next.size(); ++i) status[i] = status[i] && image.contains(cv::Point(next[i]));
@@ -484,20 +487,12 @@ struct Tracker::Impl {
       // Forward-backward check of the landmarks' flow: tracked back to the previous frame, a
       // point that does not land where it started has lost its texture (an opening mouth, a
       // blink, an occlusion) and is handed to dlib in finish().
-      std::vector<cv::Point2f> fa, fj, ba, bj;
-      for (size_t i = 0; i < nl; ++i) (in_small(i) ? fa : fj).push_back(r.flow[i]);
-      std::vector<uchar> ta, tj;
-      cv::calcOpticalFlowPyrLK(r.pyr, from_pyr, fa, ba, ta, err, small, kLevels, term);
-      cv::calcOpticalFlowPyrLK(r.pyr, from_pyr, fj, bj, tj, err, kWin, kLevels, term);
+      std::vector<cv::Point2f> back;
+      std::vector<uchar> bst;
+      flow(r.pyr, from_pyr, r.flow, back, bst);
       r.fb.assign(nl, 1e9f);
-      size_t a = 0, b = 0;
-      for (size_t i = 0; i < nl; ++i) {
-        const bool sm = in_small(i);
-        const cv::Point2f back = sm ? ba[a] : bj[b];
-        const bool ok = sm ? ta[a] : tj[b];
-        (sm ? a : b)++;
-        if (status[i] && ok) r.fb[i] = float(norm(back - from_lm[i]));
-      }
+      for (size_t i = 0; i < nl; ++i)
+        if (status[i] && bst[i]) r.fb[i] = float(norm(back[i] - from_lm[i]));
     }
     r.dense.assign(next.begin() + long(nl), next.end());
     r.dense_ok.assign(status.begin() + long(nl), status.end());
