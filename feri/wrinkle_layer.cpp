@@ -292,8 +292,15 @@ WrinkleLayer::WrinkleLayer(std::shared_ptr<const WrinkleModel> model, const rend
     photo_u_.push_back(p.u);
     photo_v_.push_back(p.v);
   }
+  // The runs in as many parts of about equal pixel counts as there are threads.
+  const int parts = pool_->threads();
+  for (int k = 0; k <= parts; ++k) {
+    const size_t first = photo_u_.size() * size_t(k) / size_t(parts);
+    photo_parts_.push_back(size_t(std::lower_bound(photo_runs_.begin(), photo_runs_.end(), first,
+                                                   [](const PhotoRun& r, size_t at) { return r.first < at; }) -
+                                  photo_runs_.begin()));
+  }
 }
-
 
 void WrinkleLayer::ratio(const fap::Frame& f) {
   if (opt_.mean_only)
@@ -365,16 +372,10 @@ void WrinkleLayer::apply_to_photo(const cv::Mat& photo, cv::Mat& source, const f
   const float* r0 = R.ptr<float>(0);
   const uchar* in = photo.ptr<uchar>(0);
   uchar* out = source.ptr<uchar>(0);
-  // The runs in as many parts of equal pixel counts as there are threads (disjoint pixels).
-  const int parts = pool_->threads();
-  const size_t pixels = photo_u_.size();
-  pool_->run(parts, [&](int k) {
-    const auto part_start = [&](int j) {
-      const size_t first = pixels * size_t(j) / size_t(parts);
-      return std::lower_bound(photo_runs_.begin(), photo_runs_.end(), first,
-                              [](const PhotoRun& r, size_t at) { return r.first < at; });
-    };
-    for (auto run = part_start(k), end = part_start(k + 1); run != end; ++run) {
+  // Each part's runs on a thread (disjoint pixels).
+  pool_->run(int(photo_parts_.size()) - 1, [&](int k) {
+    for (size_t r = photo_parts_[size_t(k)]; r < photo_parts_[size_t(k) + 1]; ++r) {
+      const PhotoRun* run = &photo_runs_[r];
       const uchar* p = in + 3 * size_t(run->start);
       uchar* q = out + 3 * size_t(run->start);
       const float* u = photo_u_.data() + run->first;

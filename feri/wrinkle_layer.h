@@ -88,6 +88,7 @@ class WrinkleLayer {
   };
   std::vector<PhotoRun> photo_runs_;
   std::vector<float> photo_u_, photo_v_;
+  std::vector<size_t> photo_parts_;  // part k (one per thread) is runs [photo_parts_[k], photo_parts_[k + 1])
   bool avx2_ = false;  // opt_.avx2 and the CPU has AVX2
   cv::Size photo_size_;
 };

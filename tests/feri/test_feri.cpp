@@ -327,6 +327,11 @@ struct SyntheticRun {
   double c_eri = 0;  // the rigid ERI with the renderer's own mesh against the truth (no model)
 };
 
+// The extraction's name, for messages and debug images.
+const char* extraction_name(const RatioOptions& r) {
+  return !r.align ? "stabilised" : r.flow_iterations > 0 ? "curves_flow" : "curves";
+}
+
 SyntheticRun SyntheticPerformer::train(const RatioOptions& ratio) {
   const render::FaceModel& face = sy_->face;
   std::vector<cv::Point2f> rest;
@@ -351,7 +356,7 @@ SyntheticRun SyntheticPerformer::train(const RatioOptions& ratio) {
   SyntheticRun run{trainer.finish()};
   const WrinkleModel& model = run.model;
   std::printf("synthetic (motion %.2f, %s): explained %.4f, PCA rms FERI %.5f vs ERI %.5f, SVR CV rms %.4f (relative %.3f)\n",
-              motion_, !ratio.align ? "stabilised only" : ratio.flow_iterations > 0 ? "curves and flow" : "curves only", model.info.explained,
+              motion_, extraction_name(ratio), model.info.explained,
               model.info.pca_rmse_feri, model.info.pca_rmse_eri, model.info.cv_rmse, model.info.cv_relative);
 
   const cv::Matx23d canon = trainer.extractor().to_canonical();
@@ -367,8 +372,7 @@ SyntheticRun SyntheticPerformer::train(const RatioOptions& ratio) {
     cv::Mat X;
     trainer.extractor().eri(img, identity, d, X);
     if (i == 0 && std::getenv("FERI_TEST_DEBUG")) {  // ratio images as PNG (0.5..1.5)
-      const std::string tag =
-          std::string("/tmp/feri_dbg_") + (!ratio.align ? "stabilised_" : ratio.flow_iterations > 0 ? "aligned_" : "curves_");
+      const std::string tag = std::string("/tmp/feri_dbg_") + extraction_name(ratio) + "_";
       cv::imwrite(tag + "img.png", img);
       cv::imwrite(tag + "pred.png", (R - 0.5) * 255);
       cv::imwrite(tag + "truth.png", (T - 0.5) * 255);
