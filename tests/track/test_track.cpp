@@ -15,6 +15,7 @@
 #include <opencv2/imgproc.hpp>
 #include <random>
 #include <set>
+#include <span>
 #include <string>
 #include <tuple>
 
@@ -598,12 +599,94 @@ TEST_F(TrackErrors, BadNeutralFrame) {
 // ---------------------------------------------------------------------------------------
 // The closed loop: render a FAP file with `feri render`, track it back.
 
-TEST(ClosedLoop, RenderedFapsAreRecovered) {
-  if (run("render --help").status != 0)
-    GTEST_SKIP() << "`feri render` is not available yet (helper B's renderer): the closed loop cannot run";
-  if (!feri::data::find(Item::DlibLandmarks)) GTEST_SKIP() << "dlib's shape predictor is absent";
-  const fs::path d = temp_dir() / "loop";
+namespace {
+
+// A FAP file of n frames at 25 fps, frame i from fill(frame, t in seconds, ramp): ramp goes
+// from 0 to 1 over the first 10 frames, so frame 0 is neutral.
+template <class Fill>
+fap::Stream loop_stream(const char* name, int n, Fill fill) {
+  fap::Stream s;
+  s.header.name = name;
+  s.header.rate = {25, 1};
+  s.header.rate_text = "25";
+  s.header.declared = n;
+  for (int i = 0; i < n; ++i) {
+    fap::Frame f;
+    f.number = i;
+    fill(f, i / 25.0, std::min(1.0, i / 10.0));
+    s.frames.push_back(f);
+  }
+  return s;
+}
+
+// Renders `s` on the default face with `feri render` in `d`, tracks the video with
+// `feri track --neutral-frame 0` into `back`.
+void render_and_track(const fap::Stream& s, const fs::path& d, fap::Stream& back) {
   fs::create_directories(d);
+  std::ofstream(d / "in.fap") << fap::write_string(s);
+  CmdResult r = run("render " + (d / "in.fap").string() + " -o " + (d / "face.mp4").string());
+  ASSERT_EQ(r.status, 0) << "feri render failed: " << r.output;
+  r = run("track " + (d / "face.mp4").string() + " --neutral-frame 0 -q -o " + (d / "out.fap").string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  back = fap::read_stream((d / "out.fap").string());
+  ASSERT_EQ(back.frames.size(), s.frames.size());
+}
+
+// One FAP's bars: the RMS error in its own units, the least slope, the least correlation.
+struct Bar {
+  int fap;
+  double rms;
+  double min_slope;
+  double min_r = 0.9;
+};
+
+// Compares the recovered series of each FAP in `bars` with the original: prints r, the RMS
+// error and the slope (least squares with an intercept) and checks them against the bars;
+// the slope must also stay at most 1.25.
+void expect_recovered(const fap::Stream& s, const fap::Stream& back, std::span<const Bar> bars, const char* tag) {
+  for (const Bar& bar : bars) {
+    const int k = bar.fap;
+    std::vector<double> a, b;
+    for (size_t i = 0; i < s.frames.size(); ++i) {
+      ASSERT_TRUE(back.frames[i].has(k)) << "FAP " << k << " frame " << i;
+      a.push_back(s.frames[i].value(k));
+      b.push_back(back.frames[i].value(k));
+    }
+    double rms = 0;
+    for (size_t i = 0; i < a.size(); ++i) rms += (a[i] - b[i]) * (a[i] - b[i]);
+    rms = std::sqrt(rms / double(a.size()));
+    const double c = correlation(a, b);
+    const double ma = std::accumulate(a.begin(), a.end(), 0.0) / double(a.size());
+    const double mb = std::accumulate(b.begin(), b.end(), 0.0) / double(b.size());
+    double ab = 0, aa = 0;
+    for (size_t i = 0; i < a.size(); ++i) ab += (a[i] - ma) * (b[i] - mb), aa += (a[i] - ma) * (a[i] - ma);
+    const double slope = aa > 0 ? ab / aa : 0.0;
+    std::printf("%s FAP %d (%s): r = %.3f, rms = %.1f units, slope %.2f\n", tag, k, fap::fap_info(k).name, c, rms, slope);
+    ::testing::Test::RecordProperty(std::string(tag) + "_r_" + std::to_string(k), std::to_string(c));
+    EXPECT_GE(c, bar.min_r) << "FAP " << k << " " << fap::fap_info(k).name;
+    EXPECT_LE(rms, bar.rms) << "FAP " << k << " " << fap::fap_info(k).name;
+    EXPECT_GE(slope, bar.min_slope) << "FAP " << k << " " << fap::fap_info(k).name;
+    EXPECT_LE(slope, 1.25) << "FAP " << k << " " << fap::fap_info(k).name;
+  }
+}
+
+bool closed_loop_available(std::string& why) {
+  if (run("render --help").status != 0) {
+    why = "`feri render` is not available yet (helper B's renderer): the closed loop cannot run";
+    return false;
+  }
+  if (!feri::data::find(Item::DlibLandmarks)) {
+    why = "dlib's shape predictor is absent";
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+TEST(ClosedLoop, RenderedFapsAreRecovered) {
+  if (std::string why; !closed_loop_available(why)) GTEST_SKIP() << why;
+  const fs::path d = temp_dir() / "loop";
   // 4 s at 25 fps: the jaw, the brows, the lip corners and the head move on their own
   // rhythms, at moderate, realistic amplitudes: the jaw up to 500 MNS units (the chin half
   // the mouth-nose distance down, a mouth opened for an "ah"), brows 150 ENS units, lip
@@ -611,17 +694,7 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
   // expression recipe moves them), lip corners raised 250 MNS units (inner 12/13 and outer
   // 59/60 together, on their own rhythm), upper eyelids 250 IRISD units down and up, head
   // yaw 0.15 rad (8.6 degrees) and roll 0.08 rad (4.6 degrees).
-  fap::Stream s;
-  s.header.name = "closed-loop";
-  s.header.rate = {25, 1};
-  s.header.rate_text = "25";
-  const int n = 100;
-  s.header.declared = n;
-  for (int i = 0; i < n; ++i) {
-    fap::Frame f;
-    f.number = i;
-    const double t = i / 25.0;
-    const double ramp = std::min(1.0, i / 10.0);  // frame 0 is neutral
+  const fap::Stream s = loop_stream("closed-loop", 100, [](fap::Frame& f, double t, double ramp) {
     f.set(3, std::round(ramp * 500 * (0.5 - 0.5 * std::cos(2 * M_PI * 0.7 * t))));
     for (int b : {31, 32, 33, 34}) f.set(b, std::round(ramp * 150 * std::sin(2 * M_PI * 0.45 * t)));
     for (int c : {6, 7, 53, 54}) f.set(c, std::round(ramp * 120 * std::sin(2 * M_PI * 0.3 * t + 1)));
@@ -629,15 +702,10 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
     for (int c : {12, 13, 59, 60}) f.set(c, std::round(ramp * 250 * std::sin(2 * M_PI * 0.4 * t + 0.5)));
     f.set(49, std::round(ramp * 15000 * std::sin(2 * M_PI * 0.25 * t)));
     f.set(50, std::round(ramp * 8000 * std::sin(2 * M_PI * 0.35 * t + 2)));
-    s.frames.push_back(f);
-  }
-  std::ofstream(d / "in.fap") << fap::write_string(s);
-  CmdResult r = run("render " + (d / "in.fap").string() + " -o " + (d / "face.mp4").string());
-  ASSERT_EQ(r.status, 0) << "feri render failed: " << r.output;
-  r = run("track " + (d / "face.mp4").string() + " --neutral-frame 0 -q -o " + (d / "out.fap").string());
-  ASSERT_EQ(r.status, 0) << r.output;
-  fap::Stream back = fap::read_stream((d / "out.fap").string());
-  ASSERT_EQ(back.frames.size(), s.frames.size());
+  });
+  fap::Stream back;
+  render_and_track(s, d, back);
+  if (HasFatalFailure()) return;
   // Each FAP the file moves, with its RMS bar in its own units: 1.5 to 2 times the error
   // measured on this file (for the encoder's and the shape predictor's variation), which is
   // noted after each bar. Every one must also correlate at r >= 0.9 (measured 0.93-0.998).
@@ -656,11 +724,6 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
   // top of the renderer's lower-teeth band, which grows with the opening: 66 follows the jaw
   // at 0.7-0.8, and FAP 5 reads -0.2 x jaw; with the lips closed both FAPs barely change the
   // picture: dlib and the flow read 0.05-0.15 of them).
-  struct Bar {
-    int fap;
-    double rms;
-    double min_slope;
-  };
   const Bar bars[] = {{3, 80, 0.75},      // open_jaw: 48.0, slope 0.91
                       {31, 45, 0.75},     // raise_l_i_eyebrow: 24.0, 0.82
                       {32, 45, 0.75},     // raise_r_i_eyebrow: 24.0, 0.83
@@ -678,30 +741,83 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
                       {60, 70, 0.75},     // raise_r_cornerlip_o: 36.6, 0.86
                       {19, 170, 0.3},     // close_t_l_eyelid: 106, 0.40
                       {20, 170, 0.3}};    // close_t_r_eyelid: 104, 0.43
-  for (const Bar& bar : bars) {
-    const int k = bar.fap;
-    std::vector<double> a, b;
-    for (size_t i = 0; i < s.frames.size(); ++i) {
-      ASSERT_TRUE(back.frames[i].has(k)) << "FAP " << k << " frame " << i;
-      a.push_back(s.frames[i].value(k));
-      b.push_back(back.frames[i].value(k));
-    }
-    double rms = 0;
-    for (size_t i = 0; i < a.size(); ++i) rms += (a[i] - b[i]) * (a[i] - b[i]);
-    rms = std::sqrt(rms / double(a.size()));
-    const double c = correlation(a, b);
-    // The slope of the recovered series against the original (least squares with an intercept).
-    const double ma = std::accumulate(a.begin(), a.end(), 0.0) / double(a.size());
-    const double mb = std::accumulate(b.begin(), b.end(), 0.0) / double(b.size());
-    double ab = 0, aa = 0;
-    for (size_t i = 0; i < a.size(); ++i) ab += (a[i] - ma) * (b[i] - mb), aa += (a[i] - ma) * (a[i] - ma);
-    const double slope = aa > 0 ? ab / aa : 0.0;
-    std::printf("closed loop FAP %d (%s): r = %.3f, rms = %.1f units, slope %.2f\n", k, fap::fap_info(k).name, c, rms, slope);
-    RecordProperty("closed_loop_r_" + std::to_string(k), std::to_string(c));
-    EXPECT_GE(c, 0.9) << "FAP " << k << " " << fap::fap_info(k).name;
-    EXPECT_LE(rms, bar.rms) << "FAP " << k << " " << fap::fap_info(k).name;
-    EXPECT_GE(slope, bar.min_slope) << "FAP " << k << " " << fap::fap_info(k).name;
-    EXPECT_LE(slope, 1.25) << "FAP " << k << " " << fap::fap_info(k).name;
+  expect_recovered(s, back, bars, "closed loop");
+  fs::remove_all(d);
+}
+
+namespace {
+// The second closed loop's file: every observable FAP the first leaves still, at moderate,
+// realistic amplitudes on their own rhythms, with the jaw opening so that the inner lips
+// show part of the time. The head stays still (the first file covers the pose).
+fap::Stream second_loop_stream() {
+  return loop_stream("closed-loop-2", 100, [](fap::Frame& f, double t, double ramp) {
+    auto wave = [&](double amp, double hz, double phase) { return std::round(ramp * amp * std::sin(2 * M_PI * hz * t + phase)); };
+    f.set(3, std::round(ramp * 400 * (0.5 - 0.5 * std::cos(2 * M_PI * 0.6 * t))));
+    // Lips: each inner point with its outer counterpart (the lip moves as a whole), MNS units.
+    for (int k : {4, 51}) f.set(k, wave(120, 0.55, 0.3));  // upper middle down
+    for (int k : {5, 52}) f.set(k, wave(150, 0.8, 1.2));   // lower middle up
+    for (int k : {8, 55}) f.set(k, wave(100, 0.45, 2.0));  // upper left midpoint down
+    for (int k : {9, 56}) f.set(k, wave(100, 0.65, 0.8));  // upper right midpoint down
+    for (int k : {10, 57}) f.set(k, wave(120, 0.5, 2.5));  // lower left midpoint up
+    for (int k : {11, 58}) f.set(k, wave(120, 0.7, 1.7));  // lower right midpoint up
+    f.set(15, wave(80, 0.35, 0.5));                         // jaw shift, MW
+    f.set(21, wave(150, 0.6, 1.0));                         // lower eyelids up, IRISD
+    f.set(22, wave(150, 0.75, 2.0));
+    f.set(35, wave(150, 0.4, 1.5));                         // outer brows up, ENS
+    f.set(36, wave(150, 0.55, 0.2));
+    for (int k : {37, 38}) f.set(k, wave(80, 0.3, 1.0));    // brows squeezed together, ES
+    for (int k : {61, 62}) f.set(k, wave(60, 0.5, 2.0));    // nostrils wider, ENS
+    f.set(63, wave(60, 0.45, 0.7));                         // nose tip up
+    f.set(64, wave(60, 0.65, 2.2));                         // nose tip to the face's right
+  });
+}
+const int kSecondLoopFaps[] = {3, 4, 51, 5, 52, 8, 55, 9, 56, 10, 57, 11, 58, 15, 21, 22, 35, 36, 37, 38, 61, 62, 63, 64};
+}  // namespace
+
+// The renderer's own landmark vertices, encoded as the tracker encodes its landmarks: what
+// the tracker could read with perfect landmarks, apart from the picture (measured only, for now).
+TEST(ClosedLoop, RendererLandmarksEncodeBack) {
+  if (!feri::data::find(Item::DlibLandmarks)) GTEST_SKIP() << "dlib's shape predictor is absent (default face)";
+  std::optional<feri::render::LandmarkDetector> det;
+  const feri::render::FaceModel face = feri::render::default_face([&]() -> const feri::render::LandmarkDetector& {
+    if (!det) det.emplace();
+    return *det;
+  });
+  const feri::render::Deformer dfm(face);
+  std::vector<int> vertex(68, -1);
+  for (size_t i = 0; i < face.mesh.vertices.size(); ++i)
+    if (face.mesh.vertices[i].landmark >= 0) vertex[size_t(face.mesh.vertices[i].landmark)] = int(i);
+  const fap::Stream s = second_loop_stream();
+  feri::Track t;
+  t.rate = {25, 1};
+  t.size = {face.photo.width, face.photo.height};
+  for (const fap::Frame& f0 : s.frames) {
+    fap::Frame f = f0;
+    for (int k = 3; k <= fap::kNumFaps; ++k)
+      if (!f.has(k)) f.set(k, 0);
+    const auto out = dfm.deform(f);
+    feri::TrackedFrame tf;
+    tf.found = true;
+    for (int v : vertex) tf.landmarks.push_back(out[size_t(v)]);
+    t.frames.push_back(tf);
   }
+  const feri::Encoded enc = feri::encode_track(t, 0);
+  fap::Stream back = s;
+  for (size_t i = 0; i < s.frames.size(); ++i) back.frames[i] = enc.frames[i];
+  std::vector<Bar> bars;
+  for (int k : kSecondLoopFaps) bars.push_back({k, 1e9, -1e9, -1});
+  expect_recovered(s, back, bars, "renderer landmarks");
+}
+
+TEST(ClosedLoop, EveryObservableFapIsRecovered) {
+  if (std::string why; !closed_loop_available(why)) GTEST_SKIP() << why;
+  const fs::path d = temp_dir() / "loop2";
+  const fap::Stream s = second_loop_stream();
+  fap::Stream back;
+  render_and_track(s, d, back);
+  if (HasFatalFailure()) return;
+  std::vector<Bar> bars;
+  for (int k : kSecondLoopFaps) bars.push_back({k, 1e9, -1e9, -1});
+  expect_recovered(s, back, bars, "closed loop 2");  // measured only, for now
   fs::remove_all(d);
 }
