@@ -121,6 +121,12 @@ constexpr ModelPoint kFace3d[] = {
 // (closed loop brow slope 0.82; 0.87-0.89 without 27 in NeutralPose). It stays: without
 // it the eyelids' r fell from 0.94-0.96 to 0.88 (other motion leaking into the lid points).
 constexpr int kRigid[] = {36, 39, 42, 45, 27, 28, 29, 30, 31, 32, 33, 34, 35};
+// The pose relative to the neutral frame (NeutralPose, whose stabilisation every FAP is
+// measured after) leaves out the nose tip and the nostrils: FAPs 61-64 move them (9.3, 9.1,
+// 9.2), and with them in, a flared nostril or a bent tip turned and shifted the head.
+// Closed loop on the renderer's own landmarks: bend_nose slope 0.57, open_jaw 1.15 and
+// shift_jaw r 0.82 with them.
+constexpr int kPoseRigid[] = {36, 39, 42, 45, 27, 28, 29, 32, 33, 34};
 
 HeadPose pose_from(std::span<const cv::Point2f> lm, cv::Size image, cv::Mat* rvec, cv::Mat* tvec, bool guess) {
   HeadPose p;
@@ -260,8 +266,8 @@ NeutralPose::NeutralPose(std::span<const cv::Point2f> neutral) : neutral_(neutra
   depth_.assign(neutral.size(), 0.f);
   for (const render::TemplateVertex& v : t.vertices)
     if (v.landmark >= 0 && v.landmark < render::kNumLandmarks) depth_[size_t(v.landmark)] = float(v.depth * scale);
-  for (int i : kRigid) centre_ += cv::Point2d(neutral[size_t(i)]);
-  centre_ *= 1.0 / double(std::size(kRigid));
+  for (int i : kPoseRigid) centre_ += cv::Point2d(neutral[size_t(i)]);
+  centre_ *= 1.0 / double(std::size(kPoseRigid));
 }
 
 cv::Point2f NeutralPose::apply(const RelativePose& p, size_t i, cv::Point2f q) const {
@@ -274,7 +280,7 @@ cv::Point2f NeutralPose::apply(const RelativePose& p, size_t i, cv::Point2f q) c
 RelativePose NeutralPose::fit(std::span<const cv::Point2f> frame, bool with_pitch) const {
   if (frame.size() != neutral_.size()) throw std::invalid_argument("expected 68 landmarks");
   // Start from the similarity of the rigid landmarks (angle() is clockwise on screen).
-  const Similarity sim = fit_similarity(neutral_, frame, kRigid);
+  const Similarity sim = fit_similarity(neutral_, frame, kPoseRigid);
   RelativePose p;
   p.scale = sim.scale();
   p.roll = -sim.angle();
@@ -285,7 +291,7 @@ RelativePose NeutralPose::fit(std::span<const cv::Point2f> frame, bool with_pitc
     cv::Vec6d Jtr = cv::Vec6d::all(0);
     const double ca = std::cos(p.yaw), sa = std::sin(p.yaw), cb = std::cos(p.pitch), sb = std::sin(p.pitch);
     const double cr = std::cos(p.roll), sr = std::sin(p.roll), sc = p.scale;
-    for (int i : kRigid) {
+    for (int i : kPoseRigid) {
       const double x = neutral_[size_t(i)].x - centre_.x, y = neutral_[size_t(i)].y - centre_.y, d = depth_[size_t(i)];
       const double u = x * ca + d * sa, v = y * cb + d * sb;
       const double px = sc * (u * cr + v * sr) + p.t.x, py = sc * (-u * sr + v * cr) + p.t.y;
