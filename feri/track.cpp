@@ -454,11 +454,13 @@ struct Tracker::Impl {
     // (a stretched lip corner, a raised brow: 15 px read 0.6-0.85 of the rendered motion,
     // 9 px 0.8-0.9); the jaw line's weak contour needs the larger one (with 9 px, franck
     // open_jaw vs lip opening r 0.90 instead of 0.92), and so do the rigid landmarks on
-    // fast head motion (with 9 px franck lost the face once in 600 frames).
+    // fast head motion (with 9 px franck lost the face once in 600 frames). The nose tip and
+    // nostrils, which FAPs 61-64 move, take the small one (closed loop nose slopes 0.30-0.47
+    // with 15 px, 0.54-0.62 with 9).
     const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03);
     const cv::Size small(opt.flow_window, opt.flow_window);
     auto in_small = [&](size_t i) {
-      return i < nl && i >= 17 && std::find(std::begin(kRigid), std::end(kRigid), int(i)) == std::end(kRigid);
+      return i < nl && i >= 17 && std::find(std::begin(kPoseRigid), std::end(kPoseRigid), int(i)) == std::end(kPoseRigid);
     };
     // Points (landmarks first) from pyramid `a` to `b`, each with its group's window; the
     // results in the points' order.
