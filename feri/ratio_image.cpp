@@ -38,6 +38,24 @@ std::vector<cv::Point2f> control_points(const FeatureCurves& c) {
   return out;
 }
 
+// Luminance, CV_32F 0..255.
+cv::Mat luma(const cv::Mat& bgr) {
+  cv::Mat g, f;
+  cv::cvtColor(bgr, g, cv::COLOR_BGR2GRAY);
+  g.convertTo(f, CV_32F);
+  return f;
+}
+
+// The map taking each pixel of rect (in the coordinates of m's source) through m.
+void affine_map(const cv::Matx23d& m, cv::Rect rect, cv::Mat& mx, cv::Mat& my) {
+  mx.create(rect.size(), CV_32F), my.create(rect.size(), CV_32F);
+  for (int y = 0; y < rect.height; ++y)
+    for (int x = 0; x < rect.width; ++x) {
+      const cv::Point2f p = apply(m, cv::Point2f(float(x + rect.x), float(y + rect.y)));
+      mx.at<float>(y, x) = p.x, my.at<float>(y, x) = p.y;
+    }
+}
+
 }  // namespace
 
 cv::Matx23d compose(const cv::Matx23d& b, const cv::Matx23d& a) {
@@ -62,17 +80,32 @@ RatioExtractor::RatioExtractor(const cv::Mat& ref_bgr, const FeatureCurves& ref_
     : opt_(o), tris_(std::move(tris)) {
   if (ref_bgr.empty() || ref_bgr.type() != CV_8UC3) throw std::invalid_argument("ratio images: the reference frame must be 8-bit BGR");
   canon_ = canonical_transform(ref_curves, o.canonical);
+  const double scale = std::sqrt(std::abs(canon_(0, 0) * canon_(1, 1) - canon_(0, 1) * canon_(1, 0)));
+  sigma_ = o.prefilter / scale;
+  {
+    // The canonical rectangle's preimage, grown by the filter's reach.
+    const cv::Matx23d inv = invert(canon_);
+    std::vector<cv::Point2f> corners;
+    for (cv::Point2f c : {cv::Point2f(0, 0), cv::Point2f(float(o.canonical.width), 0),
+                          cv::Point2f(0, float(o.canonical.height)), cv::Point2f(float(o.canonical.width), float(o.canonical.height))})
+      corners.push_back(apply(inv, c));
+    const int reach = int(std::ceil(3 * sigma_)) + 2;
+    cv::Rect r = cv::boundingRect(corners);
+    r.x -= reach, r.y -= reach, r.width += 2 * reach, r.height += 2 * reach;
+    roi_ = r & cv::Rect(0, 0, ref_bgr.cols, ref_bgr.rows);
+    if (roi_.empty()) throw std::invalid_argument("ratio images: the reference face lies outside the reference frame");
+  }
+  roi_to_canon_ = compose(canon_, cv::Matx23d(1, 0, roi_.x, 0, 1, roi_.y));
   mesh_c_.reserve(ref_mesh.size());
-  for (const cv::Point2f& p : ref_mesh) mesh_c_.push_back(apply(canon_, p));
+  for (const cv::Point2f& p : ref_mesh) {
+    mesh_c_.push_back(apply(canon_, p));
+    mesh_roi_.push_back(p - cv::Point2f(roi_.tl()));
+  }
   MaskOptions mo;
   mo.feature_margin = o.feature_margin;
   mo.outline_margin = o.outline_margin;
   masks_r_ = make_masks(transform_curves(ref_curves, canon_), o.canonical, mo);
-  {
-    cv::Mat f;
-    prefiltered_luma(ref_bgr, canon_, f);
-    cv::warpAffine(f, luma_r_, cv::Mat(canon_), o.canonical, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
-  }
+  shrink(luma(ref_bgr(roi_)), luma_r_);
   // The dark guard, relative to the reference's typical skin: a ratio's noise (grain,
   // quantisation, the texture's resampling) grows as 1 / Y.
   std::vector<float> skin;
@@ -98,9 +131,6 @@ RatioExtractor::RatioExtractor(const cv::Mat& ref_bgr, const FeatureCurves& ref_
     L(a, n) = L(n, a) = 1, L(a, n + 1) = L(n + 1, a) = p.x, L(a, n + 2) = L(n + 2, a) = p.y;
   }
   solve_ = L.inverse().leftCols(n).cast<float>();  // (n + 3) x n: coefficients per unit displacement
-  for (int y = 0; y < o.canonical.height; ++y)
-    for (int x = 0; x < o.canonical.width; ++x)
-      if (masks_r_.W.at<uchar>(y, x)) w_pixels_.push_back(y * o.canonical.width + x);
   // The spline at every canonical pixel: the flow refinement sees the whole aligned frame.
   const int np = o.canonical.area();
   rows_.resize(np, n + 3);
@@ -111,14 +141,38 @@ RatioExtractor::RatioExtractor(const cv::Mat& ref_bgr, const FeatureCurves& ref_
   }
   rows_ = rows_ * solve_;  // pixels x n: each pixel's displacement per control displacement
   masks_r_.W.convertTo(flow_weight_, CV_32F, 1.0 / 255);
-  grid_x_.create(o.canonical, CV_32F), grid_y_.create(o.canonical, CV_32F);
-  for (int y = 0; y < o.canonical.height; ++y)
-    for (int x = 0; x < o.canonical.width; ++x) grid_x_.at<float>(y, x) = float(x), grid_y_.at<float>(y, x) = float(y);
   if (o.flow_sigma > 0 && o.flow_iterations > 0) cv::GaussianBlur(flow_weight_, flow_norm_, {0, 0}, o.flow_sigma);
 }
 
-void RatioExtractor::align(const FeatureCurves& curves, const cv::Mat& full, const cv::Matx23d& minv,
-                           std::vector<cv::Point2f>& where) const {
+void RatioExtractor::shrink(const cv::Mat& roi_luma, cv::Mat& out) const {
+  cv::Mat f = roi_luma;
+  if (sigma_ > 0.3) cv::GaussianBlur(roi_luma, f, {0, 0}, sigma_, sigma_, cv::BORDER_REPLICATE);
+  cv::warpAffine(f, out, cv::Mat(roi_to_canon_), opt_.canonical, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+}
+
+void RatioExtractor::pull_back(const cv::Mat& gray, const cv::Mat& mx, const cv::Mat& my, cv::Mat& out) const {
+  cv::Mat pulled;
+  cv::remap(gray, pulled, mx, my, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  shrink(pulled, out);
+}
+
+namespace {
+
+// Each roi pixel's place in the frame, from every canonical pixel's place q in the frame's
+// canonical coordinates (minv: those to frame pixels).
+void roi_map(const cv::Mat& qx, const cv::Mat& qy, const cv::Matx23d& roi_to_canon, cv::Size roi, const cv::Matx23d& minv,
+             cv::Mat& mx, cv::Mat& my) {
+  cv::Mat ux, uy;
+  cv::warpAffine(qx, ux, cv::Mat(roi_to_canon), roi, cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
+  cv::warpAffine(qy, uy, cv::Mat(roi_to_canon), roi, cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
+  mx = ux * minv(0, 0) + uy * minv(0, 1) + minv(0, 2);
+  my = ux * minv(1, 0) + uy * minv(1, 1) + minv(1, 2);
+}
+
+}  // namespace
+
+void RatioExtractor::align(const FeatureCurves& curves, const cv::Mat& gray, const cv::Matx23d& minv, cv::Mat& qx,
+                           cv::Mat& qy) const {
   const std::vector<cv::Point2f> e = control_points(curves);
   Eigen::MatrixX2f d(Eigen::Index(e.size()), 2);
   for (size_t a = 0; a < e.size(); ++a) d(Eigen::Index(a), 0) = e[a].x - controls_r_[a].x, d(Eigen::Index(a), 1) = e[a].y - controls_r_[a].y;
@@ -126,19 +180,23 @@ void RatioExtractor::align(const FeatureCurves& curves, const cv::Mat& full, con
   const cv::Size cs = opt_.canonical;
   const cv::Mat dx(cs, CV_32F, moved.col(0).data()), dy(cs, CV_32F, moved.col(1).data());
   // The refinement f: reference pixel x sits at x + f(x) in the frame aligned by the curves,
-  // so in the frame's canonical coordinates at p + D(p), p = x + f(x).
+  // so in the frame's canonical coordinates at q = p + D(p), p = x + f(x).
   cv::Mat fx = cv::Mat::zeros(cs, CV_32F), fy = cv::Mat::zeros(cs, CV_32F);
-  cv::Mat a, r, shading, ref8, a8, flow, num, inc, ch[2], px, py, qx, qy, mx, my;
+  qx.create(cs, CV_32F), qy.create(cs, CV_32F);
+  const auto place = [&] {
+    for (int y = 0; y < cs.height; ++y)
+      for (int x = 0; x < cs.width; ++x) {
+        const float ux = float(x) + fx.at<float>(y, x), uy = float(y) + fy.at<float>(y, x);
+        qx.at<float>(y, x) = ux + sample_bilinear(dx, ux, uy);
+        qy.at<float>(y, x) = uy + sample_bilinear(dy, ux, uy);
+      }
+  };
+  place();
+  cv::Mat mx, my, a, r, shading, ref8, a8, flow, num, inc, ch[2];
   for (int it = 0; it < opt_.flow_iterations && opt_.flow_sigma > 0; ++it) {
-    // The frame aligned by the curves and the flow so far (cv::remap: this image only steers
-    // the flow; the ratios below are sampled in floating point).
-    px = grid_x_ + fx, py = grid_y_ + fy;
-    cv::remap(dx, qx, px, py, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
-    cv::remap(dy, qy, px, py, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
-    qx += px, qy += py;
-    mx = qx * minv(0, 0) + qy * minv(0, 1) + minv(0, 2);
-    my = qx * minv(1, 0) + qy * minv(1, 1) + minv(1, 2);
-    cv::remap(full, a, mx, my, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    // The frame as aligned so far, sampled as the ratio will be.
+    roi_map(qx, qy, roi_to_canon_, roi_.size(), minv, mx, my);
+    pull_back(gray, mx, my, a);
     cv::divide(a, luma_r_, r);
     r = cv::min(cv::max(r, opt_.min_ratio), opt_.max_ratio);
     r.setTo(1.0f, (a < dark_) | (luma_r_ < dark_) | (masks_r_.W == 0));
@@ -159,87 +217,63 @@ void RatioExtractor::align(const FeatureCurves& curves, const cv::Mat& full, con
       cv::divide(num, cv::max(flow_norm_, 1e-3), inc);
       (k == 0 ? fx : fy) += inc;  // increments of a fraction of a pixel: adding composes them
     }
-  }
-  where.resize(w_pixels_.size());
-  for (size_t i = 0; i < w_pixels_.size(); ++i) {
-    const int x = w_pixels_[i] % cs.width, y = w_pixels_[i] / cs.width;
-    const float ux = float(x) + fx.at<float>(y, x), uy = float(y) + fy.at<float>(y, x);
-    where[i] = {ux + sample_bilinear(dx, ux, uy), uy + sample_bilinear(dy, ux, uy)};
+    place();
   }
 }
 
-void RatioExtractor::prefiltered_luma(const cv::Mat& bgr, const cv::Matx23d& m, cv::Mat& out) const {
-  cv::Mat gray;
-  cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
-  gray.convertTo(out, CV_32F);
-  const double scale = std::sqrt(std::abs(m(0, 0) * m(1, 1) - m(0, 1) * m(1, 0)));
-  if (scale < 0.8) cv::GaussianBlur(out, out, {0, 0}, 0.45 / scale);  // anti-aliasing before shrinking
+// R from the frame's luminance sampled at the canonical pixels (le) and the reference's, on
+// W_R where `in_frame` says the pixel's skin is in the frame's W_E.
+template <class InFrame>
+void RatioExtractor::divide(const cv::Mat& le, InFrame&& in_frame, cv::Mat& R) const {
+  R.create(opt_.canonical, CV_32F);
+  R.setTo(1.0f);
+  for (int y = 0; y < R.rows; ++y) {
+    const uchar* wr = masks_r_.W.ptr<uchar>(y);
+    const float* yr = luma_r_.ptr<float>(y);
+    const float* ye = le.ptr<float>(y);
+    float* r = R.ptr<float>(y);
+    for (int x = 0; x < R.cols; ++x)
+      if (wr[x] && yr[x] >= dark_ && ye[x] >= dark_ && in_frame(x, y)) r[x] = std::clamp(ye[x] / yr[x], opt_.min_ratio, opt_.max_ratio);
+  }
 }
 
-// Both extractions sample the frame once, at full resolution, where a canonical pixel's skin
-// is, as the reference was sampled: resampling the frame in the canonical frame first blurs
-// its texture more than the reference's, and every texture edge shows in R (measured on the
-// synthetic performer under full motion: the exact-mesh ERI's correlation with the truth
-// 0.48 -> 0.71; the relative dark guard then takes it to 0.85, the grace_hopper hat's dark
-// weave being the rest).
 void RatioExtractor::feri(const cv::Mat& bgr, const cv::Matx23d& to_ref, const FeatureCurves& curves, cv::Mat& R) const {
-  const cv::Matx23d m = compose(canon_, to_ref);
-  cv::Mat full;
-  prefiltered_luma(bgr, m, full);
+  const cv::Matx23d m = compose(canon_, to_ref), minv = invert(m);
+  const cv::Mat gray = luma(bgr);
   MaskOptions mo;
   mo.feature_margin = opt_.feature_margin;
   mo.outline_margin = opt_.outline_margin;
   const FeatureCurves ce = transform_curves(curves, m);
   const Masks me = make_masks(ce, opt_.canonical, mo);
-  R.create(opt_.canonical, CV_32F);
-  if (opt_.align) {
-    // Each W_R pixel against the frame's luminance where the curves (and the flow) say its skin went.
-    const cv::Matx23d minv = invert(m);
-    std::vector<cv::Point2f> where;
-    align(ce, full, minv, where);
-    R.setTo(1.0f);
-    float* r = R.ptr<float>(0);
-    const float* yr = luma_r_.ptr<float>(0);
-    for (size_t i = 0; i < w_pixels_.size(); ++i) {
-      const cv::Point2f q = where[i];
-      const int qx = cvRound(q.x), qy = cvRound(q.y);
-      if (qx < 0 || qy < 0 || qx >= R.cols || qy >= R.rows || !me.W.at<uchar>(qy, qx)) continue;
-      const cv::Point2f f = apply(minv, q);
-      const float ye = sample_bilinear(full, f.x, f.y), y0 = yr[w_pixels_[i]];
-      if (y0 >= dark_ && ye >= dark_) r[w_pixels_[i]] = std::clamp(ye / y0, opt_.min_ratio, opt_.max_ratio);
-    }
+  cv::Mat mx, my, le;
+  if (!opt_.align) {  // the stabilised frame as it is
+    affine_map(invert(to_ref), roi_, mx, my);
+    pull_back(gray, mx, my, le);
+    divide(le, [&](int x, int y) { return me.W.at<uchar>(y, x) != 0; }, R);
     return;
   }
-  cv::Mat luma;
-  cv::warpAffine(full, luma, cv::Mat(m), opt_.canonical, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
-  for (int y = 0; y < R.rows; ++y) {
-    const uchar* wr = masks_r_.W.ptr<uchar>(y);
-    const uchar* we = me.W.ptr<uchar>(y);
-    const float* yr = luma_r_.ptr<float>(y);
-    const float* ye = luma.ptr<float>(y);
-    float* r = R.ptr<float>(y);
-    for (int x = 0; x < R.cols; ++x) {
-      float v = 1.0f;
-      if (wr[x] && we[x] && yr[x] >= dark_ && ye[x] >= dark_) v = std::clamp(ye[x] / yr[x], opt_.min_ratio, opt_.max_ratio);
-      r[x] = v;
-    }
-  }
+  // Each W_R pixel against the frame's luminance where the curves (and the flow) say its skin went.
+  cv::Mat qx, qy;
+  align(ce, gray, minv, qx, qy);
+  roi_map(qx, qy, roi_to_canon_, roi_.size(), minv, mx, my);
+  pull_back(gray, mx, my, le);
+  divide(le, [&](int x, int y) {
+    const int u = cvRound(qx.at<float>(y, x)), v = cvRound(qy.at<float>(y, x));
+    return u >= 0 && v >= 0 && u < me.W.cols && v < me.W.rows && me.W.at<uchar>(v, u) != 0;
+  }, R);
 }
 
 void RatioExtractor::eri(const cv::Mat& bgr, const cv::Matx23d& to_ref, std::span<const cv::Point2f> mesh, cv::Mat& R) const {
   if (mesh.size() != mesh_c_.size()) throw std::invalid_argument("ERI: the frame's mesh has a different vertex count");
-  // The frame's mesh is in frame pixels: each canonical pixel maps by its triangle straight
-  // onto the frame (to_ref and the canonical map are similarities, so nothing is lost).
-  cv::Mat full;
-  prefiltered_luma(bgr, compose(canon_, to_ref), full);
-  R.create(opt_.canonical, CV_32F);
-  R.setTo(1.0f);
-  const cv::Mat& W = masks_r_.W;
-  for_each_mapped_pixel(mesh_c_, mesh, tris_, cv::Rect({0, 0}, opt_.canonical), [&](int x, int y, float u, float v) {
-    if (!W.at<uchar>(y, x)) return;
-    const float yr = luma_r_.at<float>(y, x), ye = sample_bilinear(full, u, v);
-    if (yr >= dark_ && ye >= dark_) R.at<float>(y, x) = std::clamp(ye / yr, opt_.min_ratio, opt_.max_ratio);
+  // The frame's mesh is in frame pixels: each reference pixel maps by its triangle straight
+  // onto the frame; outside the mesh (the filter's reach beyond the outline) by the pose.
+  cv::Mat mx, my, le;
+  affine_map(invert(to_ref), roi_, mx, my);
+  for_each_mapped_pixel(mesh_roi_, mesh, tris_, cv::Rect({0, 0}, roi_.size()), [&](int x, int y, float u, float v) {
+    mx.at<float>(y, x) = u, my.at<float>(y, x) = v;
   });
+  pull_back(luma(bgr), mx, my, le);
+  divide(le, [](int, int) { return true; }, R);
 }
 
 }  // namespace feri

@@ -19,8 +19,12 @@
 // the dark guard) give 1, and R is clamped to [min_ratio, max_ratio]. Without the
 // alignment, skin that moves (the forehead with the brows, the cheeks with the lip corners)
 // shows its texture's shift instead of wrinkles.
-// Every luminance is sampled once, bilinearly, from the full-resolution frame low-passed for
-// the canonical scale (the frame is never resampled twice).
+// Sampling: the frame's luminance is pulled back onto the reference's own pixels (full
+// resolution, one bilinear sample each, through the alignment or the mesh), then low-passed
+// and shrunk into the canonical frame exactly as the reference was. The filter thus covers
+// the same skin in both: filtered in the frame's geometry, skin that the expression
+// stretches or compresses (the forehead under raised brows) is blurred more or less than in
+// the reference, and its texture shows in R.
 // ERI (Liu, Shan and Zhang 2001, the rigid baseline): the frame is warped onto the reference
 // mesh triangle by triangle and divided by the reference on W_R.
 #pragma once
@@ -53,6 +57,11 @@ struct RatioOptions {
   // smoothing and that of the shading estimate put onto the reference, canonical pixels.
   int flow_iterations = 3;
   double flow_sigma = 4.0, flow_shading_sigma = 1.5;
+  // The low-pass applied to both luminances before they are shrunk into the canonical frame,
+  // canonical pixels: beyond anti-aliasing, it takes out the texture's finest grain, which
+  // the renderer's or the camera's resampling changes from frame to frame (R is smoothed by
+  // about 1 canonical pixel where it is used: WrinkleOptions::sigma).
+  double prefilter = 1.0;
 };
 
 // The similarity taking reference image pixels into the canonical image: the outline's
@@ -103,29 +112,38 @@ class RatioExtractor {
   const cv::Mat& reference_luma() const { return luma_r_; }         // canonical, CV_32F 0..255
   float dark_guard() const { return dark_; }
 
-  // The frame's luminance (CV_32F, frame pixels), low-passed for the scale of
-  // frame_to_canonical: what both extractions sample.
-  void prefiltered_luma(const cv::Mat& bgr, const cv::Matx23d& frame_to_canonical, cv::Mat& out) const;
-  // The FERI alignment: for each W_R pixel (W_R's pixels in row order), its place in the
-  // frame's canonical coordinates. canonical_curves: the frame's curves in those
-  // coordinates; full: its prefiltered luminance; minv: canonical to frame pixels.
-  void align(const FeatureCurves& canonical_curves, const cv::Mat& full, const cv::Matx23d& minv,
-             std::vector<cv::Point2f>& where) const;
+  // The FERI alignment: for every canonical pixel, where its skin is in the frame's
+  // canonical coordinates (qx, qy: CV_32F of the canonical size). canonical_curves: the
+  // frame's curves in those coordinates; gray: its luminance (CV_32F, frame pixels); minv:
+  // its canonical coordinates to its pixels.
+  void align(const FeatureCurves& canonical_curves, const cv::Mat& gray, const cv::Matx23d& minv, cv::Mat& qx,
+             cv::Mat& qy) const;
+  // The frame's luminance at the canonical pixels, sampled as the reference's was (see the
+  // top): map_x/map_y give each pixel of roi() its place in the frame (frame pixels).
+  void pull_back(const cv::Mat& gray, const cv::Mat& map_x, const cv::Mat& map_y, cv::Mat& luma) const;
+  const cv::Rect& roi() const { return roi_; }  // the reference pixels the canonical frame draws on
 
  private:
   RatioOptions opt_;
   float dark_ = 0;
-  // The curve alignment: W_R's pixels, the reference control points, the thin-plate system's
-  // inverse and every canonical pixel's kernel row (pixels x (controls + 3)), all fixed by
-  // the reference; the flow's weight (W_R) and its Gaussian (the normalisation).
-  std::vector<int> w_pixels_;
+  // The curve alignment: the reference control points, the thin-plate system's inverse and
+  // every canonical pixel's kernel row (pixels x (controls + 3)), all fixed by the
+  // reference; the flow's weight (W_R) and its Gaussian (the normalisation).
   std::vector<cv::Point2f> controls_r_;
   Eigen::MatrixXf solve_, rows_;
   cv::Matx23d canon_;
-  std::vector<cv::Point2f> mesh_c_;
+  // The reference pixels the canonical frame draws on (the outline's box and the filter's
+  // reach), the map from them into the canonical frame and the low-pass there (pixels).
+  cv::Rect roi_;
+  cv::Matx23d roi_to_canon_;
+  double sigma_ = 0;
+  void shrink(const cv::Mat& roi_luma, cv::Mat& canonical_luma) const;  // low-pass, into the canonical frame
+  template <class InFrame>
+  void divide(const cv::Mat& frame_luma, InFrame&& in_frame, cv::Mat& R) const;
+  std::vector<cv::Point2f> mesh_c_, mesh_roi_;  // the reference mesh, canonical and roi() pixels
   std::vector<render::Tri> tris_;
   Masks masks_r_;
-  cv::Mat luma_r_, flow_weight_, flow_norm_, grid_x_, grid_y_;
+  cv::Mat luma_r_, flow_weight_, flow_norm_;
 };
 
 }  // namespace feri

@@ -28,8 +28,9 @@ constexpr int kWrinkleModelVersion = 1;
 // The revision of the ratio-image extraction (feri/ratio_image.h) a model was trained with;
 // a cached default model of another revision is trained again. 1: curves, frame resampled
 // in the canonical frame, absolute dark guard; 2: curves and flow, one full-resolution
-// sample, dark guard relative to the skin.
-constexpr int kFeriExtraction = 2;
+// sample, dark guard relative to the skin; 3: the frame pulled back onto the reference's
+// pixels and low-passed there (1 canonical pixel), the flow steered by that same sampling.
+constexpr int kFeriExtraction = 3;
 
 // A model file that cannot be used: names the file and what is wrong.
 struct ModelError : std::runtime_error {

@@ -307,9 +307,9 @@ class SyntheticPerformer : public ::testing::Test {
   SyntheticRun train(const RatioOptions& ratio);
   static Synthetic* sy_;
   // The performer's mesh moves by this fraction of the FAPs (the shading always follows the
-  // full FAPs). 0.02 moves the brows by about a quarter of a pixel: there the flow
-  // refinement's pull of the texture onto the wrinkles shows (0.96 with the curves alone,
-  // 0.91 with the flow); under the full motion the texture's shift dominates (see below).
+  // full FAPs). 0.02 moves the brows by about a quarter of a pixel: corr(predicted, truth)
+  // is 0.945 there, 0.92 at 0.05, 0.54 under the full motion, where the texture's shift
+  // dominates (see below).
   double motion_ = 0.02;
   bool flat_ = false;  // render a flat grey photo (the shading alone)
   std::unique_ptr<render::Deformer> deformer_;
@@ -431,14 +431,17 @@ TEST_F(SyntheticPerformer, PredictedFeriMatchesTruthOnHeldOutFaps) {
 // Under the full motion of the FAPs, the FERI is limited by how well the frame is aligned to
 // the reference: on this grainy, wrinkled photo a texture shift of a few tenths of a pixel
 // is as strong as the shading. Measured (corr(predicted, truth)): stabilised only 0.09,
-// curves only 0.25, curves and flow 0.47. The rigid ERI with the renderer's own mesh (no
-// alignment error) against the truth as extracted: 0.85 (0.48 when the frame was resampled
-// in the canonical frame before the mesh sampled it, 0.71 sampled once with the old absolute
-// dark guard of 10). The 0.9 stays out of reach at this motion.
+// curves only 0.30, curves and flow 0.54; the alignment's RMS error against the renderer's
+// mesh on W_R is 0.65 canonical pixels with the curves alone, 0.40 with the flow. The rigid
+// ERI with the renderer's own mesh (no alignment error) against the truth as extracted:
+// 0.94 (0.48 when the frame was resampled in the canonical frame before the mesh sampled
+// it, 0.71 sampled once with the old absolute dark guard of 10, 0.85 when the frame was
+// low-passed in its own geometry, where the raised brows compress the forehead). The
+// issue's 0.9 stays out of reach at this motion with the curves and flow.
 TEST_F(SyntheticPerformer, AlignmentUnderFullMotion) {
   motion_ = 1.0;
   const SyntheticRun flow = train({});
-  EXPECT_GE(flow.c_eri, 0.8) << "the exact-mesh ERI: the extraction's resampling or dark guard";
+  EXPECT_GE(flow.c_eri, 0.9) << "the exact-mesh ERI: the extraction's sampling or dark guard";
   RatioOptions curves;
   curves.flow_iterations = 0;
   const double curves_only = train(curves).c_truth;
@@ -464,9 +467,12 @@ TEST_F(SyntheticPerformer, ShadingAloneIsExtractedExactly) {
   const SynthFrame f = synth_frame(0.9, 0.8, 0.5, 1);
   std::vector<cv::Point2f> d;
   const cv::Mat img = render(f, &d);
+  // The truth low-passed as the extraction filters both frames: on a flat photo the ratio of
+  // the two low-passed images is exactly the low-passed shading.
+  const cv::Matx23d c = ex.to_canonical();
   cv::Mat T, E, X;
-  cv::warpAffine(truth_shading(*sy_, f.b, f.s), T, cv::Mat(ex.to_canonical()), ex.options().canonical, cv::INTER_LINEAR,
-                 cv::BORDER_REPLICATE);
+  cv::GaussianBlur(truth_shading(*sy_, f.b, f.s), T, {0, 0}, ex.options().prefilter / std::sqrt(c(0, 0) * c(1, 1)));
+  cv::warpAffine(T, T, cv::Mat(c), ex.options().canonical, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
   ex.feri(img, identity, mesh_curves(face.mesh, d), E);
   ex.eri(img, identity, d, X);
   const cv::Mat& W = ex.reference_masks().W;
@@ -479,8 +485,8 @@ TEST_F(SyntheticPerformer, ShadingAloneIsExtractedExactly) {
   };
   const double ce = correlation(vec(X), vec(T)), cf = correlation(vec(E), vec(T));
   std::printf("flat photo: exact-mesh ERI vs truth %.4f, FERI %.4f\n", ce, cf);
-  EXPECT_GE(ce, 0.99);
-  EXPECT_GE(cf, 0.93);
+  EXPECT_GE(ce, 0.99);  // measured 0.9999
+  EXPECT_GE(cf, 0.93);  // 0.967: the spline between the curves misses the mesh's motion
 }
 
 TEST(ModelFile, CorruptedAndTruncatedAreClearErrors) {
