@@ -597,6 +597,7 @@ struct Tracker::Impl {
       }
     }
     out.found = true;
+    out.unsmoothed = lm;
     out.landmarks.resize(lm.size());
     for (size_t i = 0; i < lm.size(); ++i) {
       if (opt.smooth) {
@@ -744,6 +745,39 @@ class FrameQueue {
 
 }  // namespace
 
+namespace {
+
+// A whole video's landmarks smoothed without lag: the tracker's causal one-euro output
+// averaged with the same filter run backwards over the unsmoothed landmarks, per run of
+// frames between detections (where the tracker restarts its filters). The causal filter
+// alone lags 2-3 frames on a lip or lid moving at 0.5 Hz, which the lip FAPs (the lip's
+// motion less the jaw's, each lagging on its own rhythm) read as error: second closed
+// loop raise_b_midlip_o r 0.70.
+void smooth_without_lag(Track& track, const TrackOptions& opt) {
+  const double dt = track.rate.num > 0 ? double(track.rate.den) / double(track.rate.num) : 1.0 / 25;
+  std::vector<OneEuroFilter> filters(2 * render::kNumLandmarks, OneEuroFilter(opt.smoothing));
+  const size_t n = track.frames.size();
+  double iod = 1;
+  for (size_t i = n; i-- > 0;) {
+    TrackedFrame& f = track.frames[i];
+    if (!f.found || f.unsmoothed.size() != f.landmarks.size()) continue;
+    // The last frame of a run (the next one lost, or restarted by a detection): the
+    // backward filters restart, with the run's scale.
+    if (i + 1 == n || !track.frames[i + 1].found || track.frames[i + 1].detected) {
+      for (auto& flt : filters) flt.reset();
+      iod = std::max(1e-3, inter_ocular(f.unsmoothed));
+    }
+    for (size_t k = 0; k < f.landmarks.size(); ++k) {
+      const double bx = filters[2 * k](f.unsmoothed[k].x / iod, dt) * iod;
+      const double by = filters[2 * k + 1](f.unsmoothed[k].y / iod, dt) * iod;
+      f.landmarks[k] = cv::Point2f(float(0.5 * (f.landmarks[k].x + bx)), float(0.5 * (f.landmarks[k].y + by)));
+    }
+    f.pose = estimate_pose(f.landmarks, track.size);
+  }
+}
+
+}  // namespace
+
 Track track_video(const std::string& path, const render::LandmarkDetector& detector, const TrackOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
   std::unique_ptr<render::VideoReader> reader;
@@ -815,6 +849,7 @@ Track track_video(const std::string& path, const render::LandmarkDetector& detec
   if (track.frames.empty()) throw TrackError(path + ": the video has no frames");
   if (track.lost == int64_t(track.frames.size()))
     throw TrackError(path + ": no face found in any of the " + std::to_string(track.frames.size()) + " frames");
+  if (options.smooth) smooth_without_lag(track, options);
   track.detections = tracker.detections();
   track.predictions = tracker.predictions();
   track.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -869,10 +904,18 @@ int64_t choose_neutral_frame(const Track& track, double window_seconds) {
   }
   const double m_mw = median(mw), m_br = median(br), m_eo = median(eo);
   const double m_yaw = median(yaw), m_pitch = median(pitch), m_roll = median(roll);
+  // The MPEG-4 neutral face has its lips in contact: only the frames among the lowest
+  // quarter of the mouth openings compete (with the sum alone, a wider mouth at the median
+  // width outscored a closed one by a hair, and the choice moved with the smoothing).
+  std::vector<double> open;
+  for (const Shape& s : shapes) open.push_back(s.mouth_open);
+  std::sort(open.begin(), open.end());
+  const double closed = open[(open.size() - 1) / 4];
   int64_t best = cand[0];
   double best_score = 1e300;
   for (size_t k = 0; k < cand.size(); ++k) {
     const Shape& s = shapes[k];
+    if (s.mouth_open > closed) continue;
     const HeadPose& p = track.frames[size_t(cand[k])].pose;
     const double score = s.mouth_open + std::abs(s.mouth_width - m_mw) + std::abs(s.brow - m_br) +
                          std::abs(s.eye_open - m_eo) + std::abs(p.yaw - m_yaw) + std::abs(p.pitch - m_pitch) +

@@ -133,6 +133,7 @@ struct TrackedFrame {
   bool found = false;     // a face was tracked in this frame
   bool detected = false;  // the full-frame detector ran on this frame
   std::vector<cv::Point2f> landmarks;  // 68, image pixels, smoothed
+  std::vector<cv::Point2f> unsmoothed; // 68: the fused landmarks before smoothing
   EdgeCurves curves;                   // dense edge curves, image pixels
   HeadPose pose;
 };
@@ -178,7 +179,8 @@ Track track_video(const std::string& path, const render::LandmarkDetector& detec
 // Encoding
 
 // The rule for --neutral-frame auto: among the frames of the first `window_seconds` with a
-// face (all frames if the video is shorter), the one minimising
+// face (all frames if the video is shorter) whose mouth opening is in the lowest quarter of
+// theirs, the one minimising
 //   mouth opening + |mouth width - median| + |brow height - median| + |eye opening - median|
 //   + |yaw - median| + |pitch - median| + |roll - median|
 // with lengths in inter-ocular distances of the frame itself (stabilised, so scale-free) and

@@ -423,7 +423,7 @@ TEST_F(Franck, OpenJawCorrelatesWithTheLipOpening) {
   // frame, inner lip gap 62-66 over the inter-ocular distance.
   auto video = feri::data::find(Item::FranckVideo);
   feri::render::VideoReader r(video->string());
-  std::vector<double> jaw, gap;
+  std::vector<double> jaw, gap, tracked_gap;
   cv::Mat bgr;
   for (size_t i = 0; i < t.frames.size() && r.read(bgr); ++i) {
     ASSERT_TRUE(enc.frames[i].has(3));
@@ -432,13 +432,30 @@ TEST_F(Franck, OpenJawCorrelatesWithTheLipOpening) {
     const cv::Rect sq(box.x + box.width / 2 - s / 2, box.y + box.height / 2 - s / 2, s, s);
     auto raw = det_->landmarks(bgr, sq);
     gap.push_back(cv::norm(raw[66] - raw[62]) / feri::inter_ocular(raw));
+    tracked_gap.push_back(cv::norm(t.frames[i].landmarks[66] - t.frames[i].landmarks[62]) / feri::inter_ocular(t.frames[i].landmarks));
     jaw.push_back(enc.frames[i].value(3));
   }
   ASSERT_EQ(jaw.size(), 300u);
   const double c = correlation(jaw, gap);
-  std::printf("open_jaw vs raw lip opening on franck.mp4[0..299]: r = %.3f\n", c);
+  std::printf("open_jaw vs raw lip opening on franck.mp4[0..299]: r = %.3f (neutral frame %d)\n", c, int(enc.neutral));
   RecordProperty("open_jaw_lip_correlation", std::to_string(c));
-  EXPECT_GE(c, 0.85);  // measured 0.916
+  // Measured 0.925 (neutral frame 25). The figure depends on the neutral frame (0.88 at
+  // frame 27, 0.86 at 28, 0.32 at 40) and on the lag: franck's chin leads his lip opening
+  // by about 1.5 frames, so the causal filter's lag lined the two up (0.917 at frame 28,
+  // 0.94 at 27). The closed loops, where the truth is known, read the jaw
+  // at r 0.997 / 0.985 without the lag and 0.962 / 0.939 with it.
+  EXPECT_GE(c, 0.85);
+  // The smoothing does not lag: the tracked lip opening follows dlib's raw one best at the
+  // same frame (the causal filter alone: best one frame late, 0.992 there, 0.986 at 0).
+  auto shifted = [&](int lag) {
+    std::vector<double> a(tracked_gap.begin() + 2 + lag, tracked_gap.end() - 2 + lag), b(gap.begin() + 2, gap.end() - 2);
+    return correlation(a, b);
+  };
+  const double r0 = shifted(0), late = shifted(1), early = shifted(-1);
+  std::printf("tracked vs raw lip opening: r = %.3f one frame early, %.3f at the frame, %.3f one frame late\n", early, r0, late);
+  EXPECT_GE(r0, 0.98);  // measured 0.991
+  EXPECT_GT(r0, late);
+  EXPECT_GT(r0, early);
 }
 
 TEST_F(Franck, EncodedFramesMaskOnlyObservableFapsAndTheNeutralIsZero) {
