@@ -122,11 +122,14 @@ constexpr ModelPoint kFace3d[] = {
 // it the eyelids' r fell from 0.94-0.96 to 0.88 (other motion leaking into the lid points).
 constexpr int kRigid[] = {36, 39, 42, 45, 27, 28, 29, 30, 31, 32, 33, 34, 35};
 // The pose relative to the neutral frame (NeutralPose, whose stabilisation every FAP is
-// measured after) leaves out the nose tip and the nostrils: FAPs 61-64 move them (9.3, 9.1,
-// 9.2), and with them in, a flared nostril or a bent tip turned and shifted the head.
-// Closed loop on the renderer's own landmarks: bend_nose slope 0.57, open_jaw 1.15 and
-// shift_jaw r 0.82 with them.
-constexpr int kPoseRigid[] = {36, 39, 42, 45, 27, 28, 29, 32, 33, 34};
+// measured after) rests on the points no FAP moves: the eye corners, the nose bridge and
+// the columella base. Not the nose tip and nostrils (FAPs 61-64 move them, and a flared
+// nostril or a bent tip turned the head: on the renderer's own landmarks bend_nose slope
+// 0.57, open_jaw 1.15, shift_jaw r 0.82), nor the nostrils' inner points 32/34 (they move
+// with the flare: second closed loop lower_t_midlip_o r 0.95 -> 0.97). 29 stays although
+// the renderer moves it a little with a raised tip: without it franck open_jaw vs lip gap
+// read 0.90 instead of 0.94.
+constexpr int kPoseRigid[] = {36, 39, 42, 45, 27, 28, 29, 33};
 
 HeadPose pose_from(std::span<const cv::Point2f> lm, cv::Size image, cv::Mat* rvec, cv::Mat* tvec, bool guess) {
   HeadPose p;
@@ -756,23 +759,37 @@ namespace {
 void smooth_without_lag(Track& track, const TrackOptions& opt) {
   const double dt = track.rate.num > 0 ? double(track.rate.den) / double(track.rate.num) : 1.0 / 25;
   std::vector<OneEuroFilter> filters(2 * render::kNumLandmarks, OneEuroFilter(opt.smoothing));
+  // Near a run's ends one of the two filters has only just started and passes its raw
+  // input, while the other is still settling from the far side: the one that just started
+  // takes over there (over kEdge frames). Plain halves put half the backward filter's lag
+  // on a first frame chosen as the neutral, an offset on every FAP (closed loop outer lip
+  // corner 60: mean error -13 -> -31 units).
+  constexpr double kEdge = 5;
   const size_t n = track.frames.size();
-  double iod = 1;
-  for (size_t i = n; i-- > 0;) {
-    TrackedFrame& f = track.frames[i];
-    if (!f.found || f.unsmoothed.size() != f.landmarks.size()) continue;
-    // The last frame of a run (the next one lost, or restarted by a detection): the
-    // backward filters restart, with the run's scale.
-    if (i + 1 == n || !track.frames[i + 1].found || track.frames[i + 1].detected) {
-      for (auto& flt : filters) flt.reset();
-      iod = std::max(1e-3, inter_ocular(f.unsmoothed));
+  for (size_t first = 0; first < n;) {
+    const auto usable = [&](size_t i) {
+      return track.frames[i].found && track.frames[i].unsmoothed.size() == track.frames[i].landmarks.size();
+    };
+    if (!usable(first)) {
+      ++first;
+      continue;
     }
-    for (size_t k = 0; k < f.landmarks.size(); ++k) {
-      const double bx = filters[2 * k](f.unsmoothed[k].x / iod, dt) * iod;
-      const double by = filters[2 * k + 1](f.unsmoothed[k].y / iod, dt) * iod;
-      f.landmarks[k] = cv::Point2f(float(0.5 * (f.landmarks[k].x + bx)), float(0.5 * (f.landmarks[k].y + by)));
+    size_t end = first + 1;  // a run: until a lost frame or a detection (the tracker restarts its filters)
+    while (end < n && usable(end) && !track.frames[end].detected) ++end;
+    for (auto& flt : filters) flt.reset();
+    const double iod = std::max(1e-3, inter_ocular(track.frames[end - 1].unsmoothed));
+    for (size_t i = end; i-- > first;) {
+      TrackedFrame& f = track.frames[i];
+      const double wf = std::min(1.0, double(end - 1 - i) / kEdge), wb = std::min(1.0, double(i - first) / kEdge);
+      const double b = wf + wb > 0 ? wb / (wf + wb) : 0.5;
+      for (size_t k = 0; k < f.landmarks.size(); ++k) {
+        const double bx = filters[2 * k](f.unsmoothed[k].x / iod, dt) * iod;
+        const double by = filters[2 * k + 1](f.unsmoothed[k].y / iod, dt) * iod;
+        f.landmarks[k] = cv::Point2f(float((1 - b) * f.landmarks[k].x + b * bx), float((1 - b) * f.landmarks[k].y + b * by));
+      }
+      f.pose = estimate_pose(f.landmarks, track.size);
     }
-    f.pose = estimate_pose(f.landmarks, track.size);
+    first = end;
   }
 }
 

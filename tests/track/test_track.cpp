@@ -439,11 +439,11 @@ TEST_F(Franck, OpenJawCorrelatesWithTheLipOpening) {
   const double c = correlation(jaw, gap);
   std::printf("open_jaw vs raw lip opening on franck.mp4[0..299]: r = %.3f (neutral frame %d)\n", c, int(enc.neutral));
   RecordProperty("open_jaw_lip_correlation", std::to_string(c));
-  // Measured 0.925 (neutral frame 25). The figure depends on the neutral frame (0.88 at
-  // frame 27, 0.86 at 28, 0.32 at 40) and on the lag: franck's chin leads his lip opening
-  // by about 1.5 frames, so the causal filter's lag lined the two up (0.917 at frame 28,
-  // 0.94 at 27). The closed loops, where the truth is known, read the jaw
-  // at r 0.997 / 0.985 without the lag and 0.962 / 0.939 with it.
+  // Measured 0.936 (neutral frame 25). The figure depends on the neutral frame (0.32 with
+  // frame 40) and on the lag: franck's chin leads his lip opening by about 1.5 frames, so
+  // the causal filter's lag lined the two up (0.917 with it, neutral 28; 0.855 without it
+  // there). The closed loops, where the truth is known, read the jaw at r 0.999 / 0.994
+  // without the lag and 0.962 / 0.939 with it.
   EXPECT_GE(c, 0.85);
   // The smoothing does not lag: the tracked lip opening follows dlib's raw one best at the
   // same frame (the causal filter alone: best one frame late, 0.992 there, 0.986 at 0).
