@@ -740,7 +740,10 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
   // 0.27 / 0.10 (dlib leads there, and both dlib and a colour edge find the lower lip at the
   // top of the renderer's lower-teeth band, which grows with the opening: 66 follows the jaw
   // at 0.7-0.8, and FAP 5 reads -0.2 x jaw; with the lips closed both FAPs barely change the
-  // picture: dlib and the flow read 0.05-0.15 of them).
+  // picture: dlib and the flow read 0.05-0.15 of them). Measured since the smoothing stopped
+  // lagging (and the pose left the nose out): r 0.966-1.000, RMS 18-42 units on the lips and
+  // brows, open_jaw 24, eyelids 94-97, yaw 1143, roll 310; slopes unchanged. The bars stay as
+  // they were set; the second loop covers the other observable FAPs.
   const Bar bars[] = {{3, 80, 0.75},      // open_jaw: 48.0, slope 0.91
                       {31, 45, 0.75},     // raise_l_i_eyebrow: 24.0, 0.82
                       {32, 45, 0.75},     // raise_r_i_eyebrow: 24.0, 0.83
@@ -763,7 +766,8 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
 }
 
 namespace {
-// The second closed loop's file: every observable FAP the first leaves still, at moderate,
+// The second closed loop's file: every observable FAP the first leaves still (but head
+// pitch, 48), at moderate,
 // realistic amplitudes on their own rhythms, with the jaw opening so that the inner lips
 // show part of the time. The head stays still (the first file covers the pose).
 fap::Stream second_loop_stream() {
@@ -792,7 +796,10 @@ const int kSecondLoopFaps[] = {3, 4, 51, 5, 52, 8, 55, 9, 56, 10, 57, 11, 58, 15
 }  // namespace
 
 // The renderer's own landmark vertices, encoded as the tracker encodes its landmarks: what
-// the tracker could read with perfect landmarks, apart from the picture (measured only, for now).
+// the tracker reads with perfect landmarks, apart from the picture. Every FAP of the second
+// file is in the geometry: r 0.965-1.000, slope 0.78-1.06, RMS 1.5-27 units (the lower
+// lids' 0.78-0.82: 3.3/3.4 are the mean of two lid landmarks of which the renderer moves
+// one by 0.8 and the other only through the spline).
 TEST(ClosedLoop, RendererLandmarksEncodeBack) {
   if (!feri::data::find(Item::DlibLandmarks)) GTEST_SKIP() << "dlib's shape predictor is absent (default face)";
   std::optional<feri::render::LandmarkDetector> det;
@@ -822,7 +829,7 @@ TEST(ClosedLoop, RendererLandmarksEncodeBack) {
   fap::Stream back = s;
   for (size_t i = 0; i < s.frames.size(); ++i) back.frames[i] = enc.frames[i];
   std::vector<Bar> bars;
-  for (int k : kSecondLoopFaps) bars.push_back({k, 1e9, -1e9, -1});
+  for (int k : kSecondLoopFaps) bars.push_back({k, 45, 0.7, 0.95});
   expect_recovered(s, back, bars, "renderer landmarks");
 }
 
@@ -833,8 +840,54 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
   fap::Stream back;
   render_and_track(s, d, back);
   if (HasFatalFailure()) return;
-  std::vector<Bar> bars;
-  for (int k : kSecondLoopFaps) bars.push_back({k, 1e9, -1e9, -1});
-  expect_recovered(s, back, bars, "closed loop 2");  // measured only, for now
+  // Bars as in the first closed loop: RMS 1.5-2 times the error measured on this file
+  // (noted after each bar), r >= 0.9, the slope at least 0.75 where 0.81 or more was
+  // measured. Where the tracker falls short, the bars only guard against a regression:
+  //  - The inner lip middles and midpoints (4, 5, 8-11): dlib leads there, and places the
+  //    inner lip points poorly on the rendered mouth (landmark-level r 0.34-0.95, slopes
+  //    0.09-0.73; the lower inner lip at the top of the renderer's lower-teeth band, which
+  //    grows with the opening), with the lips closed they barely change the picture, and
+  //    the flow breaks over the opening cavity: neither --flow-weight 0 nor 1 brings them
+  //    near 0.9 (4: 0.79 / 0.88, 10: 0.17 / 0.19). The renderer's own landmark vertices
+  //    read them at r >= 0.985 (ClosedLoop.RendererLandmarksEncodeBack), so they are in
+  //    the geometry and stay in the output; the outer points moving with them read r
+  //    0.97-0.99 (51, 56-58).
+  //  - The outer lower lip middle and upper left midpoint (52, 55): their landmarks (57, 53)
+  //    read r 0.93 on their own, and 52 is the lip's motion less the jaw's.
+  //  - shift_jaw (15) and the lower lids (21, 22, moving 1.1 px at 150 IRISD units on this
+  //    face): the stabilisation. The outer eye corners 36/45, which the pose rests on,
+  //    follow the outer brows' raise in the flow (0.75 / 1.6 px, r 0.99 / 1.00 with FAPs
+  //    36 / 35, where the renderer leaves them still) and tilt the pose; measured without
+  //    the stabilisation (the head is still in this file), 15 and 21/22 read r 0.999. The
+  //    eye corners in the small flow window fix this file (15: 0.93, 22: 0.90) but cost the
+  //    first loop's pose (yaw RMS 1143 -> 1587).
+  //  - The slopes below 0.75 (brows 0.69-0.74, nose 0.55-0.64, midlip_o 0.56-0.69): the
+  //    flow window averaging a feature with skin beside it that moves less, as in the
+  //    first loop.
+  const Bar bars[] = {{3, 30, 0.75},          // open_jaw: 15.9, r 0.994, slope 0.98
+                      {4, 120, 0.4, 0.7},     // lower_t_midlip: 68.7, r 0.805, 0.49
+                      {51, 50, 0.6},          // lower_t_midlip_o: 29.2, r 0.973, 0.69
+                      {5, 130, 0.3, 0.7},     // raise_b_midlip: 78.8, r 0.822, 0.37
+                      {52, 110, 0.45, 0.7},   // raise_b_midlip_o: 62.8, r 0.815, 0.56
+                      {8, 75, 0.4, 0.7},      // lower_t_lip_lm: 43.7, r 0.808, 0.51
+                      {55, 75, 0.6, 0.75},    // lower_t_lip_lm_o: 43.9, r 0.845, 0.74
+                      {9, 125, 0.15, 0.3},    // lower_t_lip_rm: 76.3, r 0.426, 0.26
+                      {56, 50, 0.5},          // lower_t_lip_rm_o: 27.8, r 0.966, 0.62
+                      {10, 145, 0.0, 0.0},    // raise_b_lip_lm: 94.0, r 0.173, 0.09
+                      {57, 35, 0.75},         // raise_b_lip_lm_o: 20.4, r 0.993, 0.81
+                      {11, 135, 0.25, 0.5},   // raise_b_lip_rm: 82.3, r 0.644, 0.38
+                      {58, 30, 0.75},         // raise_b_lip_rm_o: 16.9, r 0.988, 0.86
+                      {15, 55, 0.75, 0.7},    // shift_jaw: 33.7, r 0.826, 0.85
+                      {21, 140, 0.35, 0.45},  // close_b_l_eyelid: 87.3, r 0.563, 0.47
+                      {22, 120, 0.25, 0.65},  // close_b_r_eyelid: 71.5, r 0.797, 0.37
+                      {35, 45, 0.65},         // raise_l_o_eyebrow: 26.6, r 0.999, 0.74
+                      {36, 35, 0.75},         // raise_r_o_eyebrow: 19.9, r 0.998, 0.81
+                      {37, 30, 0.6},          // squeeze_l_eyebrow: 17.8, r 0.996, 0.69
+                      {38, 30, 0.6},          // squeeze_r_eyebrow: 16.4, r 0.998, 0.71
+                      {61, 35, 0.45},         // stretch_l_nose: 20.1, r 0.969, 0.58
+                      {62, 35, 0.45},         // stretch_r_nose: 18.9, r 0.970, 0.58
+                      {63, 30, 0.5},          // raise_nose: 15.5, r 0.999, 0.64
+                      {64, 35, 0.45}};        // bend_nose: 18.4, r 0.995, 0.55
+  expect_recovered(s, back, bars, "closed loop 2");
   fs::remove_all(d);
 }
