@@ -97,7 +97,9 @@ struct TrackOptions {
   // (the default: with dlib at ~1 ms per face the thread hand-off costs more than it saves).
   int batch = 1;
   double verify_seconds = 1;  // verify the tracked face with a local detection this often (0: never)
-  bool smooth = true;         // one-euro filter on the landmarks
+  // One-euro filter on the landmarks: causal in Tracker::step; track_video then also runs
+  // it backwards over the whole video and averages the two, so the result does not lag.
+  bool smooth = true;
   // In inter-ocular distances per second (the landmarks are filtered in IOD units).
   OneEuroParams smoothing{2.0, 1.5, 1.0};
   double curve_correction = 0.5;  // drift correction: weight of the landmark curve over the flow point
