@@ -903,7 +903,8 @@ double median(std::vector<double> v) {
 }  // namespace
 
 int64_t choose_neutral_frame(const Track& track, double window_seconds) {
-  const int64_t window = std::max<int64_t>(1, int64_t(std::llround(window_seconds * track.rate.value())));
+  const int64_t window = window_seconds > 0 ? std::max<int64_t>(1, int64_t(std::llround(window_seconds * track.rate.value())))
+                                            : int64_t(track.frames.size());
   std::vector<int64_t> cand;
   for (int64_t i = 0; i < int64_t(track.frames.size()) && i < window; ++i)
     if (track.frames[size_t(i)].found) cand.push_back(i);

@@ -134,8 +134,8 @@ Action setup_track(CLI::App& app) {
   app.add_option("video", a->video, "Video of a real face (any file libav reads)")->required();
   app.add_option("-o,--output", a->output, "FAP file to write (canonical dialect; '-' for standard output)")->required();
   app.add_option("--neutral-frame", a->neutral,
-                 "Frame (0-based) that defines the FAPU and the zero of every FAP, or 'auto': among the first 5 s' "
-                 "frames with a mouth opening in their lowest quarter, the one with the smallest mouth opening plus "
+                 "Frame (0-based) that defines the FAPU and the zero of every FAP, or 'auto': among the frames with a "
+                 "mouth opening in their lowest quarter, the one with the smallest mouth opening plus "
                  "deviation of mouth width, brow height, eye opening and head pose from their medians")
       ->default_str("auto");
   app.add_option("--curves", a->curves, "Write the dense edge curves (and landmarks, pose) per frame as JSON");
