@@ -439,8 +439,8 @@ TEST_F(Franck, OpenJawCorrelatesWithTheLipOpening) {
   const double c = correlation(jaw, gap);
   std::printf("open_jaw vs raw lip opening on franck.mp4[0..299]: r = %.3f (neutral frame %d)\n", c, int(enc.neutral));
   RecordProperty("open_jaw_lip_correlation", std::to_string(c));
-  // Measured 0.936 (neutral frame 25). The figure depends on the neutral frame (0.32 with
-  // frame 40) and on the lag: franck's chin leads his lip opening by about 1.5 frames, so
+  // Measured 0.924 (neutral frame 125; 0.936 with frame 25). The figure depends on the
+  // neutral frame (0.32 with frame 40) and on the lag: franck's chin leads his lip opening by about 1.5 frames, so
   // the causal filter's lag lined the two up (0.917 with it, neutral 28; 0.855 without it
   // there). The closed loops, where the truth is known, read the jaw at r 0.999 / 0.994
   // without the lag and 0.962 / 0.939 with it.
@@ -470,9 +470,10 @@ TEST_F(Franck, EncodedFramesMaskOnlyObservableFapsAndTheNeutralIsZero) {
     if (n.has(k)) {
       EXPECT_EQ(n.value(k), 0) << "FAP " << k << " at the neutral frame";
     }
-  // The auto rule picks a closed mouth: among the lowest quarter of the window's openings.
+  // The auto rule picks a closed mouth: among the lowest quarter of the video's openings
+  // (its window is the whole video).
   std::vector<double> open;
-  for (size_t i = 0; i < std::min<size_t>(120, track_->frames.size()); ++i) {
+  for (size_t i = 0; i < track_->frames.size(); ++i) {
     const auto& l = track_->frames[i].landmarks;
     open.push_back(cv::norm(l[66] - l[62]) / feri::inter_ocular(l));
   }
