@@ -145,4 +145,12 @@ TEST_F(TrainCli, DefaultModelIsTrainedOnFirstUseAndCached) {
   EXPECT_GT(frames, 10);
   for (const auto& e : fs::directory_iterator(cache))
     EXPECT_EQ(e.path().filename().string().find(".part"), std::string::npos) << "left behind: " << e.path();
+
+  // The realism check on held-out frames: the wrinkles bring the render closer to
+  // the real frames in the wrinkle region. Measured on 950:2000 every 25th: SSIM 0.7246 ->
+  // 0.7301 (+0.0055), 36 of 42 frames better; it was -0.004 when the neutral frame was chosen in the first 5 s,
+  // where franck smiles (the model's reference then was a smile).
+  ASSERT_EQ(feri("eval " + q(video_) + " --model " + q(cached) + " --frames 950:2000 --every 25 -q"), 0) << err();
+  EXPECT_NE(out().find("wrinkle-region SSIM rises with wrinkles"), std::string::npos) << out();
+  std::printf("%s", out().substr(out().rfind("\n    mean")).c_str());
 }
