@@ -7,6 +7,7 @@
 #include <cstring>
 #include <ctime>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -398,6 +399,25 @@ std::vector<cv::Point2f> vertices_of(const render::Mesh& m) {
 
 }  // namespace
 
+namespace {
+
+// The frame of a FAP file nearest the neutral face: the least sum of |value| over its
+// transmitted FAPs (the earliest on a tie). A tracked file's neutral frame is all zeros.
+int64_t zero_frame(const std::vector<fap::Frame>& faps) {
+  int64_t best = 0;
+  double best_sum = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < faps.size(); ++i) {
+    if (faps[i].mask.none()) continue;
+    double sum = 0;
+    for (int k = 1; k <= fap::kNumFaps; ++k)
+      if (faps[i].has(k)) sum += std::abs(double(faps[i].value(k)));
+    if (sum < best_sum) best_sum = sum, best = int64_t(i);
+  }
+  return best;
+}
+
+}  // namespace
+
 VideoTrainResult train_from_video(const std::string& video, const render::LandmarkDetector& detector,
                                   const VideoTrainOptions& o) {
   using clock = std::chrono::steady_clock;
@@ -421,7 +441,7 @@ VideoTrainResult train_from_video(const std::string& video, const render::Landma
     fap::Reader r = fap::Reader::open(o.fap_file);
     fap::Frame f;
     while (r.next(f)) faps.push_back(f);
-    if (neutral < 0) neutral = 0;
+    if (neutral < 0) neutral = zero_frame(faps);
   }
   const auto t1 = clock::now();
   const int64_t end = want_end < 0 ? int64_t(faps.size()) : std::min<int64_t>(want_end, int64_t(faps.size()));

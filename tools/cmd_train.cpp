@@ -100,7 +100,8 @@ Action setup_train(CLI::App& app) {
   app.add_option("-o,--output", a->output, "Model file to write (.feri, spec/feri-model.md)")->required();
   app.add_option("--fap", a->fap, "The video's FAPs (from `feri track`); default: track the video");
   app.add_option("--frames", a->frames, "Training frames FIRST:END, END exclusive (default 0:950)");
-  app.add_option("--neutral", a->neutral, "Reference (neutral) frame (default: the tracker's choice, 0 with --fap)");
+  app.add_option("--neutral", a->neutral, "Reference (neutral) frame (default: the tracker's choice; with --fap, the file's frame whose FAPs are nearest zero, "
+                 "which is the neutral frame of a file from `feri track`)");
   app.add_option("--components", a->components, "Eigen FERI components (default 23)")->check(CLI::Range(1, 1000));
   app.add_option("--variance", a->variance, "Instead: the fewest components explaining this fraction (0..1)")
       ->check(CLI::Range(0.0, 1.0));

@@ -92,6 +92,21 @@ TEST_F(TrainCli, TrainsEvaluatesAndRendersWithTheModel) {
   EXPECT_GT(fs::file_size(dir_ / "out.mkv"), 10000u);
 }
 
+// A FAP file does not say which frame was its neutral: train takes the frame whose FAPs are
+// nearest zero, which for a file from `feri track` is exactly its neutral frame (a model
+// whose reference is another frame pairs each FAP vector with the wrong face: 0 with
+// franck's first 5 s gave SSIM 0.60 for geometry alone, against 0.72).
+TEST_F(TrainCli, WithAFapFileTheReferenceIsTheTrackersNeutralFrame) {
+  const fs::path fap = dir_ / "t.fap", model = dir_ / "m.feri";
+  ASSERT_EQ(feri("track " + q(video_) + " --max-frames 200 -o " + q(fap)), 0) << err();
+  const size_t at = err().find("neutral frame ");
+  ASSERT_NE(at, std::string::npos) << err();
+  const long long neutral = std::stoll(err().substr(at + 14));
+  ASSERT_EQ(feri("train " + q(video_) + " --fap " + q(fap) + " --frames 0:200 --components 4 --folds 2 -q -o " + q(model)), 0)
+      << err();
+  EXPECT_EQ(feri::load_model(model).info.reference_frame, neutral);
+}
+
 TEST_F(TrainCli, BadInputIsAClearErrorAndWritesNothing) {
   const fs::path model = dir_ / "m.feri";
   EXPECT_NE(feri("train " + q(dir_ / "nothing.mp4") + " -o " + q(model) + " -q"), 0);
