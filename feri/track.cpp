@@ -130,6 +130,16 @@ constexpr int kRigid[] = {36, 39, 42, 45, 27, 28, 29, 30, 31, 32, 33, 34, 35};
 // the renderer moves it a little with a raised tip: without it franck open_jaw vs lip gap
 // read 0.90 instead of 0.94.
 constexpr int kPoseRigid[] = {36, 39, 42, 45, 27, 28, 29, 33};
+// The outer eye corners count in the pose's horizontal equations only: their vertical flow
+// follows the skin above and below them (the outer brow's raise, 1.6 px at 150 ENS units
+// on the default face, and the lid closing), which the renderer leaves them out of, and
+// tilted the pose that every frame is stabilised by; their horizontal position carries
+// the turn. (Second closed loop shift_jaw r 0.83 -> 0.97, close_b_l_eyelid 0.56 -> 0.82;
+// first loop upper lids RMS 97 -> 82 units, roll RMS 310 -> 322, yaw 1143 -> 1177; franck
+// open_jaw vs lip gap 0.924 -> 0.934. Smaller or flatter flow windows for these corners,
+// dlib's corners, or weights from each point's residual over the video all cost the first
+// loop's pose or upper lids.)
+bool pose_uses_y(int landmark) { return landmark != 36 && landmark != 45; }
 
 HeadPose pose_from(std::span<const cv::Point2f> lm, cv::Size image, cv::Mat* rvec, cv::Mat* tvec, bool guess) {
   HeadPose p;
@@ -305,8 +315,9 @@ RelativePose NeutralPose::fit(std::span<const cv::Point2f> frame, bool with_pitc
       const double pw = with_pitch ? 1.0 : 0.0;  // held at 0: the SVD solve then leaves it there
       const cv::Vec6d jx(u * cr + v * sr, sc * (-u * sr + v * cr), sc * cr * du, pw * sc * sr * dv, 1, 0);
       const cv::Vec6d jy(-u * sr + v * cr, sc * (-u * cr - v * sr), -sc * sr * du, pw * sc * cr * dv, 0, 1);
-      JtJ += w * (jx * jx.t() + jy * jy.t());
-      Jtr += w * (jx * rx + jy * ry);
+      const double wy = pose_uses_y(i) ? w : 0.0;
+      JtJ += w * (jx * jx.t()) + wy * (jy * jy.t());
+      Jtr += w * (jx * rx) + wy * (jy * ry);
     }
     cv::Vec6d step;
     if (!cv::solve(JtJ, Jtr, step, cv::DECOMP_SVD)) break;
