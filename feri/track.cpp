@@ -128,18 +128,21 @@ constexpr int kRigid[] = {36, 39, 42, 45, 27, 28, 29, 30, 31, 32, 33, 34, 35};
 // 0.57, open_jaw 1.15, shift_jaw r 0.82), nor the nostrils' inner points 32/34 (they move
 // with the flare: second closed loop lower_t_midlip_o r 0.95 -> 0.97). 29 stays although
 // the renderer moves it a little with a raised tip: without it franck open_jaw vs lip gap
-// read 0.90 instead of 0.94.
+// read 0.90 instead of 0.94 (its height is left out: see pose_uses_y).
 constexpr int kPoseRigid[] = {36, 39, 42, 45, 27, 28, 29, 33};
-// The outer eye corners count in the pose's horizontal equations only: their vertical flow
-// follows the skin above and below them (the outer brow's raise, 1.6 px at 150 ENS units
-// on the default face, and the lid closing), which the renderer leaves them out of, and
-// tilted the pose that every frame is stabilised by; their horizontal position carries
-// the turn. (Second closed loop shift_jaw r 0.83 -> 0.97, close_b_l_eyelid 0.56 -> 0.82;
-// first loop upper lids RMS 97 -> 82 units, roll RMS 310 -> 322, yaw 1143 -> 1177; franck
-// open_jaw vs lip gap 0.924 -> 0.934. Smaller or flatter flow windows for these corners,
-// dlib's corners, or weights from each point's residual over the video all cost the first
-// loop's pose or upper lids.)
-bool pose_uses_y(int landmark) { return landmark != 36 && landmark != 45; }
+// The outer eye corners and the lower nose bridge 29 count in the pose's horizontal
+// equations only. The corners' vertical flow follows the skin above and below them (the
+// outer brow's raise, 1.6 px at 150 ENS units on the default face, and the lid closing),
+// which the renderer leaves them out of; 29 rises with a raised nose tip (2.6 px at 150
+// ENS units, FAP 63). Either tilted the pose every frame is stabilised by; their
+// horizontal positions carry the turn. Second closed loop: shift_jaw r 0.83 -> 0.97, lower
+// lids 0.56 / 0.80 -> 0.95 / 0.89; first loop upper lids RMS 97 -> 74 units, roll RMS 310
+// -> 329, yaw 1143 -> 1223, brows 18 -> 23; franck open_jaw vs lip gap 0.924 -> 0.934.
+// (Leaving out 33's height as well put the lower lids at 0.93 / 0.92 but the first loop's
+// open_jaw RMS 24 -> 40 and yaw 1396. Smaller or flatter flow windows for the corners,
+// dlib's corners, weights from each point's residual over the video, or a smaller Huber
+// threshold cost the first loop's pose or upper lids.)
+bool pose_uses_y(int landmark) { return landmark != 36 && landmark != 45 && landmark != 29; }
 
 HeadPose pose_from(std::span<const cv::Point2f> lm, cv::Size image, cv::Mat* rvec, cv::Mat* tvec, bool guess) {
   HeadPose p;
