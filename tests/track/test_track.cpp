@@ -771,7 +771,7 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
 
 namespace {
 // The second closed loop's file: every observable FAP the first leaves still (but head
-// pitch, 48), at moderate,
+// pitch, 48: ClosedLoop.HeadPitchIsRecovered), at moderate,
 // realistic amplitudes on their own rhythms, with the jaw opening so that the inner lips
 // show part of the time. The head stays still (the first file covers the pose).
 fap::Stream second_loop_stream() {
@@ -896,5 +896,29 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
                       {63, 20, 0.65},         // raise_nose: 10.6, r 0.999, 0.76
                       {64, 35, 0.45}};        // bend_nose: 18.6, r 0.994, 0.55
   expect_recovered(s, back, bars, "closed loop 2");
+  fs::remove_all(d);
+}
+
+// Head pitch (48), which neither file above moves: the head nods 0.1 rad (5.7 degrees)
+// down and up while the jaw opens on its own rhythm. Bars as in the first closed loop.
+TEST(ClosedLoop, HeadPitchIsRecovered) {
+  if (std::string why; !closed_loop_available(why)) GTEST_SKIP() << why;
+  const fs::path d = temp_dir() / "loop3";
+  const fap::Stream s = loop_stream("closed-loop-3", 100, [](fap::Frame& f, double t, double ramp) {
+    f.set(48, std::round(ramp * 10000 * std::sin(2 * M_PI * 0.3 * t + 0.5)));
+    f.set(3, std::round(ramp * 400 * (0.5 - 0.5 * std::cos(2 * M_PI * 0.55 * t))));
+  });
+  fap::Stream back;
+  render_and_track(s, d, back);
+  if (HasFatalFailure()) return;
+  // Pitch: RMS 1362 units (0.78 degrees), r 0.998, slope 0.81. The jaw only guards against
+  // a regression (measured RMS 155, r 0.534, slope 0.64): the stabilisation holds pitch at
+  // 0 (encode_track: its 2D estimate is noisy and the template puts the chin at depth 0),
+  // so a nod moves the chin against the rigid points and reads as jaw motion. Stabilising
+  // with the fitted pitch reads the jaw here at r 0.85 but costs the other files' jaw
+  // (first loop open_jaw RMS 26 -> 36, second 17 -> 52) and lips.
+  const Bar bars[] = {{48, 2500, 0.75},          // head_pitch
+                      {3, 230, 0.45, 0.4}};      // open_jaw under the nod
+  expect_recovered(s, back, bars, "closed loop 3");
   fs::remove_all(d);
 }
