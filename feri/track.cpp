@@ -128,21 +128,8 @@ constexpr int kRigid[] = {36, 39, 42, 45, 27, 28, 29, 30, 31, 32, 33, 34, 35};
 // 0.57, open_jaw 1.15, shift_jaw r 0.82), nor the nostrils' inner points 32/34 (they move
 // with the flare: second closed loop lower_t_midlip_o r 0.95 -> 0.97). 29 stays although
 // the renderer moves it a little with a raised tip: without it franck open_jaw vs lip gap
-// read 0.90 instead of 0.94 (its height is left out: see pose_uses_y).
+// read 0.90 instead of 0.94.
 constexpr int kPoseRigid[] = {36, 39, 42, 45, 27, 28, 29, 33};
-// The outer eye corners and the lower nose bridge 29 count in the pose's horizontal
-// equations only. The corners' vertical flow follows the skin above and below them (the
-// outer brow's raise, 1.6 px at 150 ENS units on the default face, and the lid closing),
-// which the renderer leaves them out of; 29 rises with a raised nose tip (2.6 px at 150
-// ENS units, FAP 63). Either tilted the pose every frame is stabilised by; their
-// horizontal positions carry the turn. Second closed loop: shift_jaw r 0.83 -> 0.97, lower
-// lids 0.56 / 0.80 -> 0.95 / 0.89; first loop upper lids RMS 97 -> 74 units, roll RMS 310
-// -> 329, yaw 1143 -> 1223, brows 18 -> 23; franck open_jaw vs lip gap 0.924 -> 0.934.
-// (Leaving out 33's height as well put the lower lids at 0.93 / 0.92 but the first loop's
-// open_jaw RMS 24 -> 40 and yaw 1396. Smaller or flatter flow windows for the corners,
-// dlib's corners, weights from each point's residual over the video, or a smaller Huber
-// threshold cost the first loop's pose or upper lids.)
-bool pose_uses_y(int landmark) { return landmark != 36 && landmark != 45 && landmark != 29; }
 
 HeadPose pose_from(std::span<const cv::Point2f> lm, cv::Size image, cv::Mat* rvec, cv::Mat* tvec, bool guess) {
   HeadPose p;
@@ -318,9 +305,8 @@ RelativePose NeutralPose::fit(std::span<const cv::Point2f> frame, bool with_pitc
       const double pw = with_pitch ? 1.0 : 0.0;  // held at 0: the SVD solve then leaves it there
       const cv::Vec6d jx(u * cr + v * sr, sc * (-u * sr + v * cr), sc * cr * du, pw * sc * sr * dv, 1, 0);
       const cv::Vec6d jy(-u * sr + v * cr, sc * (-u * cr - v * sr), -sc * sr * du, pw * sc * cr * dv, 0, 1);
-      const double wy = pose_uses_y(i) ? w : 0.0;
-      JtJ += w * (jx * jx.t()) + wy * (jy * jy.t());
-      Jtr += w * (jx * rx) + wy * (jy * ry);
+      JtJ += w * (jx * jx.t() + jy * jy.t());
+      Jtr += w * (jx * rx + jy * ry);
     }
     cv::Vec6d step;
     if (!cv::solve(JtJ, Jtr, step, cv::DECOMP_SVD)) break;

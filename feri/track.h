@@ -217,8 +217,7 @@ std::vector<cv::Point2f> stabilise(std::span<const cv::Point2f> frame, std::span
 // y cos pitch + depth sin pitch), rolled in the image plane, scaled and moved:
 //   p = scale R(roll) (x cos(yaw) + d sin(yaw), y cos(pitch) + d sin(pitch)) + t
 // with x, y relative to the neutral rigid landmarks' centroid, R(roll) counter-clockwise on
-// screen for positive roll. Fitted on the rigid landmarks (eye corners and nose; the outer
-// corners and the lower nose bridge horizontally only) by
+// screen for positive roll. Fitted on the rigid landmarks (eye corners and nose) by
 // Gauss-Newton with Huber weights (a stray landmark does not tilt the pose). Angles are
 // positive in their FAPs' directions, so FAPs 48-50 are the angles themselves.
 struct RelativePose {

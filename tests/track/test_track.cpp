@@ -439,7 +439,7 @@ TEST_F(Franck, OpenJawCorrelatesWithTheLipOpening) {
   const double c = correlation(jaw, gap);
   std::printf("open_jaw vs raw lip opening on franck.mp4[0..299]: r = %.3f (neutral frame %d)\n", c, int(enc.neutral));
   RecordProperty("open_jaw_lip_correlation", std::to_string(c));
-  // Measured 0.938 (neutral frame 125; 0.924 while the pose used the heights of the outer eye corners and 29). The figure depends on the
+  // Measured 0.924 (neutral frame 125; 0.936 with frame 25). The figure depends on the
   // neutral frame (0.32 with frame 40) and on the lag: franck's chin leads his lip opening by about 1.5 frames, so
   // the causal filter's lag lined the two up (0.917 with it, neutral 28; 0.855 without it
   // there). The closed loops, where the truth is known, read the jaw at r 0.999 / 0.994
@@ -743,11 +743,8 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
   // at 0.7-0.8, and FAP 5 reads -0.2 x jaw; with the lips closed both FAPs barely change the
   // picture: dlib and the flow read 0.05-0.15 of them). Measured since the smoothing stopped
   // lagging (and the pose left the nose out): r 0.966-1.000, RMS 18-42 units on the lips and
-  // brows, open_jaw 24, eyelids 94-97, yaw 1143, roll 310; slopes unchanged. Since the
-  // pose leaves out the heights of the outer eye corners and of 29: brows 22-23 (slope
-  // 0.78-0.79, from 0.82-0.83), eyelids 74-76 (slope 0.58, from 0.45), roll 329, yaw 1223,
-  // lip corner raises 36-46 (slopes 0.76-0.83), the rest within 2 units. The bars stay as they were set; the second loop covers the other
-  // observable FAPs.
+  // brows, open_jaw 24, eyelids 94-97, yaw 1143, roll 310; slopes unchanged. The bars stay as
+  // they were set; the second loop covers the other observable FAPs.
   const Bar bars[] = {{3, 80, 0.75},      // open_jaw: 48.0, slope 0.91
                       {31, 45, 0.75},     // raise_l_i_eyebrow: 24.0, 0.82
                       {32, 45, 0.75},     // raise_r_i_eyebrow: 24.0, 0.83
@@ -855,46 +852,43 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
   //    near 0.9 (4: 0.79 / 0.88, 10: 0.17 / 0.19). The renderer's own landmark vertices
   //    read them at r >= 0.985 (ClosedLoop.RendererLandmarksEncodeBack), so they are in
   //    the geometry and stay in the output; the outer points moving with them read r
-  //    0.92-0.99 (51, 55-58).
-  //  - The outer lower lip middle (52): its landmark (57) reads r 0.93 on its own, and 52
-  //    is the lip's motion less the jaw's.
-  //  - The right lower lid (22, moving 1.1 px at 150 IRISD units on this face, read at
-  //    slope 0.3-0.4): the stabilisation. Measured without it (the head is still in this
-  //    file) both lids read r 0.999. Since the pose leaves out the heights of the outer eye
-  //    corners (which follow the outer brows' raise in the flow, 1.6 px, where the renderer
-  //    leaves them still) and of 29 (which rises with the nose tip), feri/track.cpp
-  //    pose_uses_y, shift_jaw reads r 0.973 (0.826 before), the left lower lid 0.946
-  //    (0.563; slope 0.47 -> 0.20) and the right 0.889 (0.797): the pose's other points
-  //    still move by 0.1-0.2 px with the expression. Leaving out 33's height too put the
-  //    lids at 0.93 / 0.92 but cost the first loop's open_jaw (RMS 24 -> 40) and yaw.
-  //  - The slopes below 0.75 (squeezed brows 0.68-0.72, nose 0.50-0.66, midlip_o 0.60-0.69,
-  //    the left lower lid 0.20): the
+  //    0.97-0.99 (51, 56-58).
+  //  - The outer lower lip middle and upper left midpoint (52, 55): their landmarks (57, 53)
+  //    read r 0.93 on their own, and 52 is the lip's motion less the jaw's.
+  //  - shift_jaw (15) and the lower lids (21, 22, moving 1.1 px at 150 IRISD units on this
+  //    face): the stabilisation. The outer eye corners 36/45, which the pose rests on,
+  //    follow the outer brows' raise in the flow (0.75 / 1.6 px, r 0.99 / 1.00 with FAPs
+  //    36 / 35, where the renderer leaves them still) and tilt the pose; measured without
+  //    the stabilisation (the head is still in this file), 15 and 21/22 read r 0.999. The
+  //    eye corners in the small flow window fix this file (15: 0.93, 22: 0.90) but cost the
+  //    first loop's pose (yaw RMS 1143 -> 1587).
+  //  - The slopes below 0.75 (brows 0.69-0.74, nose 0.55-0.64, midlip_o 0.56-0.69): the
   //    flow window averaging a feature with skin beside it that moves less, as in the
   //    first loop.
-  const Bar bars[] = {{3, 30, 0.75},          // open_jaw: 16.5, r 0.994, slope 0.95
-                      {4, 120, 0.3, 0.6},     // lower_t_midlip: 73.3, r 0.710, 0.41
-                      {51, 60, 0.5},          // lower_t_midlip_o: 33.6, r 0.990, 0.60
-                      {5, 130, 0.3, 0.7},     // raise_b_midlip: 78.6, r 0.833, 0.37
-                      {52, 110, 0.45, 0.7},   // raise_b_midlip_o: 60.3, r 0.836, 0.57
-                      {8, 75, 0.35, 0.65},    // lower_t_lip_lm: 45.2, r 0.780, 0.45
-                      {55, 75, 0.55},         // lower_t_lip_lm_o: 41.4, r 0.923, 0.69
-                      {9, 125, 0.15, 0.3},    // lower_t_lip_rm: 71.7, r 0.527, 0.30
-                      {56, 50, 0.5},          // lower_t_lip_rm_o: 27.0, r 0.955, 0.66
-                      {10, 145, 0.0, 0.0},    // raise_b_lip_lm: 94.6, r 0.133, 0.07
-                      {57, 35, 0.65},         // raise_b_lip_lm_o: 21.9, r 0.994, 0.78
-                      {11, 135, 0.25, 0.5},   // raise_b_lip_rm: 85.3, r 0.596, 0.36
-                      {58, 30, 0.75},         // raise_b_lip_rm_o: 18.9, r 0.988, 0.83
-                      {15, 30, 0.65},         // shift_jaw: 15.5, r 0.973, 0.80
-                      {21, 120, 0.12},        // close_b_l_eyelid: 79.8, r 0.946, 0.20
-                      {22, 110, 0.25, 0.8},   // close_b_r_eyelid: 69.1, r 0.889, 0.36
-                      {35, 25, 0.75},         // raise_l_o_eyebrow: 11.0, r 0.999, 0.90
-                      {36, 30, 0.75},         // raise_r_o_eyebrow: 14.8, r 0.998, 0.87
-                      {37, 30, 0.6},          // squeeze_l_eyebrow: 18.0, r 0.999, 0.68
-                      {38, 30, 0.6},          // squeeze_r_eyebrow: 15.7, r 0.999, 0.72
-                      {61, 40, 0.4},          // stretch_l_nose: 23.3, r 0.973, 0.50
-                      {62, 30, 0.55},         // stretch_r_nose: 14.9, r 0.990, 0.66
-                      {63, 20, 0.65},         // raise_nose: 10.6, r 0.999, 0.76
-                      {64, 35, 0.45}};        // bend_nose: 18.6, r 0.994, 0.55
+  const Bar bars[] = {{3, 30, 0.75},          // open_jaw: 15.9, r 0.994, slope 0.98
+                      {4, 120, 0.4, 0.7},     // lower_t_midlip: 68.7, r 0.805, 0.49
+                      {51, 50, 0.6},          // lower_t_midlip_o: 29.2, r 0.973, 0.69
+                      {5, 130, 0.3, 0.7},     // raise_b_midlip: 78.8, r 0.822, 0.37
+                      {52, 110, 0.45, 0.7},   // raise_b_midlip_o: 62.8, r 0.815, 0.56
+                      {8, 75, 0.4, 0.7},      // lower_t_lip_lm: 43.7, r 0.808, 0.51
+                      {55, 75, 0.6, 0.75},    // lower_t_lip_lm_o: 43.9, r 0.845, 0.74
+                      {9, 125, 0.15, 0.3},    // lower_t_lip_rm: 76.3, r 0.426, 0.26
+                      {56, 50, 0.5},          // lower_t_lip_rm_o: 27.8, r 0.966, 0.62
+                      {10, 145, 0.0, 0.0},    // raise_b_lip_lm: 94.0, r 0.173, 0.09
+                      {57, 35, 0.75},         // raise_b_lip_lm_o: 20.4, r 0.993, 0.81
+                      {11, 135, 0.25, 0.5},   // raise_b_lip_rm: 82.3, r 0.644, 0.38
+                      {58, 30, 0.75},         // raise_b_lip_rm_o: 16.9, r 0.988, 0.86
+                      {15, 55, 0.75, 0.7},    // shift_jaw: 33.7, r 0.826, 0.85
+                      {21, 140, 0.35, 0.45},  // close_b_l_eyelid: 87.3, r 0.563, 0.47
+                      {22, 120, 0.25, 0.65},  // close_b_r_eyelid: 71.5, r 0.797, 0.37
+                      {35, 45, 0.65},         // raise_l_o_eyebrow: 26.6, r 0.999, 0.74
+                      {36, 35, 0.75},         // raise_r_o_eyebrow: 19.9, r 0.998, 0.81
+                      {37, 30, 0.6},          // squeeze_l_eyebrow: 17.8, r 0.996, 0.69
+                      {38, 30, 0.6},          // squeeze_r_eyebrow: 16.4, r 0.998, 0.71
+                      {61, 35, 0.45},         // stretch_l_nose: 20.1, r 0.969, 0.58
+                      {62, 35, 0.45},         // stretch_r_nose: 18.9, r 0.970, 0.58
+                      {63, 30, 0.5},          // raise_nose: 15.5, r 0.999, 0.64
+                      {64, 35, 0.45}};        // bend_nose: 18.4, r 0.995, 0.55
   expect_recovered(s, back, bars, "closed loop 2");
   fs::remove_all(d);
 }
