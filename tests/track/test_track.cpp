@@ -905,8 +905,8 @@ TEST(ClosedLoop, HeadPitchIsRecovered) {
   fap::Stream back;
   render_and_track(s, d, back);
   if (HasFatalFailure()) return;
-  // Pitch: RMS 1362 units (0.78 degrees), r 0.998, slope 0.81. The jaw only guards against
-  // a regression (measured RMS 155, r 0.534, slope 0.64): the stabilisation holds pitch at
+  // Pitch: RMS 1169 units (0.67 degrees), r 0.999, slope 0.84. The jaw only guards against
+  // a regression (measured RMS 163, r 0.509, slope 0.63): the stabilisation holds pitch at
   // 0 (encode_track: its 2D estimate is noisy and the template puts the chin at depth 0),
   // so a nod moves the chin against the rigid points and reads as jaw motion. Stabilising
   // with the fitted pitch reads the jaw here at r 0.85 but costs the other files' jaw
