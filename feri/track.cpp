@@ -457,13 +457,14 @@ struct Tracker::Impl {
     // (a stretched lip corner, a raised brow: 15 px read 0.6-0.85 of the rendered motion,
     // 9 px 0.8-0.9); the jaw line's weak contour needs the larger one (with 9 px, franck
     // open_jaw vs lip opening r 0.90 instead of 0.92), and so do the rigid landmarks on
-    // fast head motion (with 9 px franck lost the face once in 600 frames). The nose tip and
-    // nostrils, which FAPs 61-64 move, take the small one (closed loop nose slopes 0.30-0.47
-    // with 15 px, 0.54-0.62 with 9).
+    // fast head motion (with 9 px franck lost the face once in 600 frames). So do the nose
+    // tip and nostrils: with 9 px the closed loop read FAPs 61-64 better (slopes 0.54-0.62
+    // against 0.31-0.50), but franck's tracked FAPs reproduced his real frames worse (feri
+    // eval, geometry only, wrinkle-region SSIM 0.7127 -> 0.7028).
     const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03);
     const cv::Size small(opt.flow_window, opt.flow_window);
     auto in_small = [&](size_t i) {
-      return i < nl && i >= 17 && std::find(std::begin(kPoseRigid), std::end(kPoseRigid), int(i)) == std::end(kPoseRigid);
+      return i < nl && i >= 17 && std::find(std::begin(kRigid), std::end(kRigid), int(i)) == std::end(kRigid);
     };
     // Points (landmarks first) from pyramid `a` to `b`, each with its group's window; the
     // results in the points' order.

@@ -862,9 +862,12 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
   //    the stabilisation (the head is still in this file), 15 and 21/22 read r 0.999. The
   //    eye corners in the small flow window fix this file (15: 0.93, 22: 0.90) but cost the
   //    first loop's pose (yaw RMS 1143 -> 1587).
-  //  - The slopes below 0.75 (brows 0.69-0.74, nose 0.55-0.64, midlip_o 0.56-0.69): the
+  //  - The slopes below 0.75 (brows 0.69-0.74, nose 0.31-0.50, midlip_o 0.56-0.69): the
   //    flow window averaging a feature with skin beside it that moves less, as in the
-  //    first loop.
+  //    first loop. The nose in the expression points' 9 px window read 0.54-0.64 here, but
+  //    franck's tracked FAPs then reproduced his real frames worse (feri eval, geometry
+  //    only, wrinkle-region SSIM 0.7127 -> 0.7028, PSNR 21.89 -> 21.46 dB), so it keeps
+  //    the 15 px window.
   const Bar bars[] = {{3, 30, 0.75},          // open_jaw: 15.9, r 0.994, slope 0.98
                       {4, 120, 0.4, 0.7},     // lower_t_midlip: 68.7, r 0.805, 0.49
                       {51, 50, 0.6},          // lower_t_midlip_o: 29.2, r 0.973, 0.69
@@ -885,10 +888,10 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
                       {36, 35, 0.75},         // raise_r_o_eyebrow: 19.9, r 0.998, 0.81
                       {37, 30, 0.6},          // squeeze_l_eyebrow: 17.8, r 0.996, 0.69
                       {38, 30, 0.6},          // squeeze_r_eyebrow: 16.4, r 0.998, 0.71
-                      {61, 35, 0.45},         // stretch_l_nose: 20.1, r 0.969, 0.58
-                      {62, 35, 0.45},         // stretch_r_nose: 18.9, r 0.970, 0.58
-                      {63, 30, 0.5},          // raise_nose: 15.5, r 0.999, 0.64
-                      {64, 35, 0.45}};        // bend_nose: 18.4, r 0.995, 0.55
+                      {61, 45, 0.3},          // stretch_l_nose: 25.7, r 0.940, 0.39
+                      {62, 50, 0.2},          // stretch_r_nose: 29.0, r 0.947, 0.31
+                      {63, 40, 0.4},          // raise_nose: 21.3, r 0.998, 0.50
+                      {64, 40, 0.35}};        // bend_nose: 22.4, r 0.993, 0.46
   expect_recovered(s, back, bars, "closed loop 2");
   fs::remove_all(d);
 }
