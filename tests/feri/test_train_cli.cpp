@@ -162,10 +162,16 @@ TEST_F(TrainCli, DefaultModelIsTrainedOnFirstUseAndCached) {
     EXPECT_EQ(e.path().filename().string().find(".part"), std::string::npos) << "left behind: " << e.path();
 
   // The realism check on held-out frames: the wrinkles bring the render closer to
-  // the real frames in the wrinkle region. Measured on 950:2000 every 25th: SSIM 0.7246 ->
-  // 0.7301 (+0.0055), 36 of 42 frames better; it was -0.004 when the neutral frame was chosen in the first 5 s,
-  // where franck smiles (the model's reference then was a smile).
+  // the real frames in the wrinkle region. Measured on 950:2000 every 25th: SSIM 0.7673 ->
+  // 0.7751 (+0.0078); it was -0.004 when the neutral frame was
+  // chosen in the first 5 s, where franck smiles (the model's reference then was a smile).
   ASSERT_EQ(feri("eval " + q(video_) + " --model " + q(cached) + " --frames 950:2000 --every 25 -q"), 0) << err();
   EXPECT_NE(out().find("wrinkle-region SSIM rises with wrinkles"), std::string::npos) << out();
-  std::printf("%s", out().substr(out().rfind("\n    mean")).c_str());
+  const size_t mean_row = out().rfind("\n    mean");
+  ASSERT_NE(mean_row, std::string::npos) << out();
+  std::printf("%s", out().substr(mean_row).c_str());
+  // And the geometry alone, the tracker's fidelity on a real video: the performer's neutral
+  // frame animated by his tracked FAPs against his real frames. 0.767 measured; the tracker
+  // of 9c5c3e0 (pose points and the nose's flow window tuned on the closed loops) read 0.725.
+  EXPECT_GE(std::stod(out().substr(mean_row + 10)), 0.75) << out();
 }
