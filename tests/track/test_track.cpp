@@ -77,6 +77,23 @@ std::set<std::string> listing(const fs::path& d) {
   return s;
 }
 
+// The default face (fitted once and cached) and, per dlib landmark, its mesh vertex (-1 for
+// none): what the renderer moves where the tracker reads the landmarks.
+struct RendererFace {
+  feri::render::FaceModel face;
+  std::vector<int> vertex = std::vector<int>(68, -1);
+};
+RendererFace renderer_face() {
+  std::optional<feri::render::LandmarkDetector> det;
+  RendererFace r{feri::render::default_face([&]() -> const feri::render::LandmarkDetector& {
+    if (!det) det.emplace();
+    return *det;
+  })};
+  for (size_t i = 0; i < r.face.mesh.vertices.size(); ++i)
+    if (r.face.mesh.vertices[i].landmark >= 0) r.vertex[size_t(r.face.mesh.vertices[i].landmark)] = int(i);
+  return r;
+}
+
 
 }  // namespace
 
@@ -319,15 +336,8 @@ TEST(Geometry, HeadPoseSigns) {
 // landmark vertices read back by the tracker's pose estimates.
 TEST(Geometry, PoseOfTheRenderersDeformedLandmarks) {
   if (!feri::data::find(Item::DlibLandmarks)) GTEST_SKIP() << "dlib's shape predictor is absent (default face)";
-  std::optional<feri::render::LandmarkDetector> det;
-  const feri::render::FaceModel face = feri::render::default_face([&]() -> const feri::render::LandmarkDetector& {
-    if (!det) det.emplace();
-    return *det;
-  });
+  const auto [face, vertex] = renderer_face();
   const feri::render::Deformer d(face);
-  std::vector<int> vertex(68, -1);
-  for (size_t i = 0; i < face.mesh.vertices.size(); ++i)
-    if (face.mesh.vertices[i].landmark >= 0) vertex[size_t(face.mesh.vertices[i].landmark)] = int(i);
   auto landmarks = [&](double pitch, double yaw, double roll) {
     fap::Frame f;
     for (int k = 3; k <= fap::kNumFaps; ++k) f.set(k, 0);
@@ -803,15 +813,8 @@ const int kSecondLoopFaps[] = {3, 4, 51, 5, 52, 8, 55, 9, 56, 10, 57, 11, 58, 15
 // one by 0.8 and the other only through the spline).
 TEST(ClosedLoop, RendererLandmarksEncodeBack) {
   if (!feri::data::find(Item::DlibLandmarks)) GTEST_SKIP() << "dlib's shape predictor is absent (default face)";
-  std::optional<feri::render::LandmarkDetector> det;
-  const feri::render::FaceModel face = feri::render::default_face([&]() -> const feri::render::LandmarkDetector& {
-    if (!det) det.emplace();
-    return *det;
-  });
+  const auto [face, vertex] = renderer_face();
   const feri::render::Deformer dfm(face);
-  std::vector<int> vertex(68, -1);
-  for (size_t i = 0; i < face.mesh.vertices.size(); ++i)
-    if (face.mesh.vertices[i].landmark >= 0) vertex[size_t(face.mesh.vertices[i].landmark)] = int(i);
   const fap::Stream s = second_loop_stream();
   feri::Track t;
   t.rate = {25, 1};
