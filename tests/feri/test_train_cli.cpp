@@ -165,6 +165,12 @@ TEST_F(TrainCli, DefaultModelIsTrainedOnFirstUseAndCached) {
   // the real frames in the wrinkle region. Measured on 950:2000 every 25th: SSIM 0.7673 ->
   // 0.7751 (+0.0078); it was -0.004 when the neutral frame was
   // chosen in the first 5 s, where franck smiles (the model's reference then was a smile).
+#if defined(__SANITIZE_ADDRESS__)
+  // A quality figure, not a memory check (eval runs under the sanitizers in the CLI test
+  // above): here it would take the test past ctest's 10 minutes.
+  std::printf("the held-out realism check is skipped in the sanitizer build\n");
+  return;
+#endif
   ASSERT_EQ(feri("eval " + q(video_) + " --model " + q(cached) + " --frames 950:2000 --every 25 -q"), 0) << err();
   EXPECT_NE(out().find("wrinkle-region SSIM rises with wrinkles"), std::string::npos) << out();
   const size_t mean_row = out().rfind("\n    mean");
