@@ -374,6 +374,14 @@ struct Tracker::Impl {
   // stretch r 0.98 -> 0.76.)
   static bool dlib_leads(size_t i) { return (i >= 61 && i <= 63) || (i >= 65 && i <= 67); }
 
+  // dlib's landmarks in `box` (stable: LandmarkDetector::stable_landmarks), the
+  // inner lips refined on the picture.
+  std::vector<cv::Point2f> predict(const cv::Mat& bgr, const cv::Rect& box, bool stable = false) const {
+    std::vector<cv::Point2f> d = stable ? det.stable_landmarks(bgr, box) : det.landmarks(bgr, box);
+    if (opt.refine_lips) refine_inner_lips(bgr, d);
+    return d;
+  }
+
   static cv::Rect square(cv::Point2f c, float side) {
     return {int(std::lround(c.x - side / 2)), int(std::lround(c.y - side / 2)), int(std::lround(side)), int(std::lround(side))};
   }
@@ -409,7 +417,7 @@ struct Tracker::Impl {
     // FAPU comes from them: the predictor recentred and averaged over jittered boxes
     // (~30 ms, once per detection). One plain prediction on the detector's box put the
     // default face's lip corners 6 px wide (closed loop MW 9% large: every corner FAP low).
-    init(faces[0].box, det.stable_landmarks(bgr, faces[0].box));
+    init(faces[0].box, predict(bgr, faces[0].box, true));
     return true;
   }
 
@@ -629,7 +637,7 @@ struct Tracker::Impl {
     if (tracking && !lost && ++since_predict >= opt.landmark_interval) {
       since_predict = 0;
       ++predictions;
-      d = det.landmarks(bgr, f.box);
+      d = predict(bgr, f.box);
     }
     if (tracking && !lost && verify_frames > 0 && ++since_verify >= verify_frames) {
       since_verify = 0;
@@ -671,8 +679,8 @@ struct Tracker::Impl {
     {
       std::vector<std::future<std::vector<cv::Point2f>>> jobs;
       for (size_t k = 1; k < n; ++k)
-        jobs.push_back(std::async(std::launch::async, [&, k] { return det.landmarks(frames[k], fl[k].box); }));
-      d[0] = det.landmarks(frames[0], fl[0].box);
+        jobs.push_back(std::async(std::launch::async, [&, k] { return predict(frames[k], fl[k].box); }));
+      d[0] = predict(frames[0], fl[0].box);
       for (size_t k = 1; k < n; ++k) d[k] = jobs[k - 1].get();
     }
     predictions += int64_t(n);

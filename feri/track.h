@@ -88,6 +88,24 @@ struct HeadPose {
 HeadPose estimate_pose(std::span<const cv::Point2f> landmarks, cv::Size image);
 
 // ---------------------------------------------------------------------------------------
+// The inner lip edges (feri/inner_lips.cpp)
+
+struct InnerLipEdges {
+  bool open = false;        // the colour leaves the lips' somewhere on this column
+  float upper = 0, lower = 0;  // y of the upper and lower inner lip edges (when open)
+};
+// One column at x of a YCrCb image (CV_32FC3): from the outer upper lip point's height down
+// to the outer lower one's, with the current guesses of the inner points between. The lip
+// colour is taken on the lips' outer halves; an inner edge is where the colour is more than
+// 3 of its standard deviations (at least 4 levels) away from it (teeth, the cavity), to a
+// quarter of a pixel.
+InnerLipEdges inner_lip_edges(const cv::Mat& ycc, float x, float outer_up, float inner_up, float inner_low, float outer_low);
+// The inner lip middles and midpoints (61-63, 65-67) of 68 landmarks moved to the lips'
+// edges in `bgr` (their heights only): on the edges where the mouth is open, on the mean of
+// the two where it is closed (the lips meet on one line).
+void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& landmarks);
+
+// ---------------------------------------------------------------------------------------
 // Tracking
 
 struct TrackOptions {
@@ -120,6 +138,9 @@ struct TrackOptions {
   // The inner lip middles (61-63, 65-67), whose flow breaks over the opening mouth: dlib
   // leads, the flow weighing flow_weight when they agree, falling to 0 at 0.1 IOD apart.
   double flow_weight = 0.5;
+  // dlib's inner lip middles moved to the lips' edges in the picture (refine_inner_lips)
+  // before they are fused.
+  bool refine_lips = true;
   // Lucas-Kanade window side in pixels for the expression landmarks (brows, lids, lips; at
   // most 15, the pyramid's border); the jaw line, eye corners, nose and curves use 15.
   int flow_window = 9;

@@ -35,7 +35,9 @@ bool triangle_mask(const std::vector<int>& tris, const Mesh& mesh, const std::ve
   for (int t : tris) {
     const auto& v = mesh.triangles[size_t(t)].v;
     const cv::Point2f e1 = pts[size_t(v[1])] - pts[size_t(v[0])], e2 = pts[size_t(v[2])] - pts[size_t(v[0])];
-    if (std::fabs(e1.cross(e2)) < 1.0f) continue;  // collapsed (closed lips or lids): nothing to draw
+    // Collapsed (closed lips or lids) or turned over (lips or lids pressed past each other;
+    // every template triangle has a positive cross product at rest): nothing to draw.
+    if (e1.cross(e2) < 1.0f) continue;
     cv::Point p[3];
     for (int k = 0; k < 3; ++k) {
       cv::Point2f q = pts[size_t(mesh.triangles[size_t(t)].v[size_t(k)])] - cv::Point2f(float(box.x), float(box.y));
@@ -71,7 +73,30 @@ void soft_edge(const cv::Mat& mask, cv::Mat& alpha) {
   }
 }
 
+// The first row and the height of a mask's union in each column (height 0: empty column).
+MouthColumns columns_of(const cv::Mat& mask) {
+  MouthColumns c;
+  for (int x = 0; x < mask.cols; ++x) {
+    int top = -1, bottom = -1;
+    for (int y = 0; y < mask.rows; ++y)
+      if (mask.at<uchar>(y, x)) {
+        if (top < 0) top = y;
+        bottom = y;
+      }
+    c.top.push_back(top);
+    c.height.push_back(top < 0 ? 0.f : float(bottom - top + 1));
+  }
+  return c;
+}
+
 }  // namespace
+
+float MouthColumns::at(float u) const {
+  if (height.empty()) return 0;
+  const float p = std::clamp(u * float(height.size()) - 0.5f, 0.f, float(height.size() - 1));
+  const size_t i = size_t(p), j = std::min(i + 1, height.size() - 1);
+  return height[i] + (height[j] - height[i]) * (p - float(i));
+}
 
 Compositor::Compositor(const FaceModel& face, const cv::Mat& photo, int threads)
     : photo_(photo), mesh_(face.mesh), warper_(threads) {
@@ -115,8 +140,12 @@ Compositor::Compositor(const FaceModel& face, const cv::Mat& photo, int threads)
         eye.sclera[k] = ch[k][ch[k].size() * 3 / 4];  // upper quartile: the sclera, not lashes
       }
   }
-  upper_lip_ = mesh_.find_feature("2.2");
-  lower_lip_ = mesh_.find_feature("2.3");
+  // The photo's own mouth opening per column (its parted lips show the photo, not a cavity).
+  {
+    cv::Rect box;
+    cv::Mat mask;
+    if (triangle_mask(mouth_tris_, mesh_, rest_, photo_.size(), box, mask)) rest_mouth_ = columns_of(mask);
+  }
   int l = mesh_.find_feature("8.3"), r = mesh_.find_feature("8.4");
   if (l >= 0 && r >= 0) mouth_width_ = std::max(1.f, float(cv::norm(rest_[size_t(l)] - rest_[size_t(r)])));
 }
@@ -171,32 +200,26 @@ void Compositor::composite_eye(const Eye& e, const std::vector<cv::Point2f>& def
 }
 
 void Compositor::composite_mouth(const std::vector<cv::Point2f>& deformed, cv::Mat& out) const {
-  // Only the opening beyond the photo's own shows the cavity, so a photo with parted lips
-  // renders unchanged at rest.
-  if (mouth_tris_.empty() || upper_lip_ < 0 || lower_lip_ < 0) return;
-  const float opened = float(cv::norm(deformed[size_t(lower_lip_)] - deformed[size_t(upper_lip_)]) -
-                             cv::norm(rest_[size_t(lower_lip_)] - rest_[size_t(upper_lip_)]));
-  const float open_fade = std::clamp((opened - 1.f) / 4.f, 0.f, 1.f);
-  if (open_fade <= 0) return;
+  if (mouth_tris_.empty()) return;
   cv::Rect box;
   cv::Mat mask;
   if (!triangle_mask(mouth_tris_, mesh_, deformed, out.size(), box, mask)) return;
+  const MouthColumns cols = columns_of(mask);
   // Soft edge: a small blur of the mask is the alpha.
   cv::Mat alpha;
   soft_edge(mask, alpha);
   const float upper_max = mouth_width_ * 0.10f, lower_max = mouth_width_ * 0.06f;
   const float cx = box.width * 0.5f;
   for (int x = 0; x < box.width; ++x) {
-    int top = -1, bottom = -1;
-    for (int y = 0; y < box.height; ++y)
-      if (mask.at<uchar>(y, x)) {
-        if (top < 0) top = y;
-        bottom = y;
-      }
-    if (top < 0) continue;
-    const float h = float(bottom - top + 1);
+    const int top = cols.top[size_t(x)], bottom = top + int(cols.height[size_t(x)]) - 1;
+    const float h = cols.height[size_t(x)];
     if (h < 2) continue;  // lips barely apart: no cavity to show
-    const float fade = std::min(1.f, (h - 1.f) / 3.f) * open_fade;
+    // Only the opening beyond the photo's own shows the cavity, column by column (the
+    // column at the same place between the mouth's ends at rest), so a photo with parted
+    // lips renders unchanged at rest and a mouth opened at one side shows it there.
+    const float opened = h - rest_mouth_.at((float(x) + 0.5f) / float(box.width));
+    const float fade = std::min(1.f, (h - 1.f) / 3.f) * std::clamp((opened - 1.f) / 4.f, 0.f, 1.f);
+    if (fade <= 0) continue;
     const float upper = std::min(h * 0.35f, upper_max), lower = std::min(h * 0.2f, lower_max);
     // Teeth darken towards the corners, the cavity towards its middle.
     const float side = 1.f - 0.45f * std::min(1.f, std::fabs(x - cx) / std::max(1.f, cx));

@@ -4,8 +4,8 @@
 //  2. Eyes: inside each deformed eye opening, the photo's own eye (sclera and iris) moved
 //     rigidly with the eye corners, never stretched, so lids close over it; the iris turns
 //     with FAPs 23-26 and the place it leaves shows sclera.
-//  3. Mouth: where the lips part, a shaded cavity with upper and lower teeth bands, so an
-//     open mouth never shows stretched lip skin.
+//  3. Mouth: where the lips part, column by column, a shaded cavity with upper and lower
+//     teeth bands, so an open mouth never shows stretched lip skin.
 //  4. Layers multiply in last, through the hook.
 // Source layers (the wrinkle model in `feri render`) instead change the photo before the
 // warp: what they write is carried with the skin like the photo's own texture, and costs
@@ -27,6 +27,14 @@ using Layer = std::function<void(cv::Mat& bgr, const std::vector<cv::Point2f>& d
 // A source layer for frame f: writes its pixels of `source` (a copy of the photo the
 // compositor keeps between frames) from `photo`, every frame, so nothing accumulates.
 using SourceLayer = std::function<void(const cv::Mat& photo, cv::Mat& source, const fap::Frame& f)>;
+
+// The height of the mouth's opening (its interior triangles) in each pixel column from
+// the mouth's left end to its right end.
+struct MouthColumns {
+  std::vector<int> top;  // first row of each column, relative to the mask's box (-1: empty)
+  std::vector<float> height;
+  float at(float u) const;  // at u in [0, 1] from the left end to the right, interpolated
+};
 
 class Compositor {
  public:
@@ -58,7 +66,7 @@ class Compositor {
   std::vector<int> mouth_tris_;
   Eye eyes_[2];
   float mouth_width_ = 1;
-  int upper_lip_ = -1, lower_lip_ = -1;  // inner lip middles 2.2 and 2.3
+  MouthColumns rest_mouth_;  // the photo's own mouth opening
   std::vector<Layer> layers_;
   std::vector<SourceLayer> source_layers_;
   cv::Mat source_;  // the photo as the source layers leave it (empty without them)

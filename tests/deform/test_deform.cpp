@@ -159,6 +159,45 @@ TEST(Composite, OpenMouthShowsTheCavityNotSkin) {
   EXPECT_LT(got[2] + 30, skin[2]);
 }
 
+// The cavity follows each column's own opening: a mouth opened only at one side (the lower
+// lip's right midpoint pulled down, the middle closed) shows it there. (The cavity once
+// faded with the middle's opening, so this showed the photo's stretched lip line.)
+TEST(Composite, MouthOpenAtOneSideShowsTheCavityThere) {
+  Compositor c(face(), photo());
+  Deformer d(face());
+  fap::Frame f = frame_with({{11, -300}, {58, -300}});
+  auto pts = d.deform(f);
+  cv::Point2f top = pts[size_t(vertex("2.7"))], bottom = pts[size_t(vertex("2.9"))];
+  ASSERT_GT(bottom.y - top.y, 6.f);
+  ASSERT_LT(pts[size_t(vertex("2.3"))].y - pts[size_t(vertex("2.2"))].y, 3.f);  // the middle stays closed
+  cv::Mat out;
+  c.render(pts, f, out);
+  cv::Point mid((top + bottom) * 0.5f);
+  cv::Vec3b got = out.at<cv::Vec3b>(mid), was = photo().at<cv::Vec3b>(mid);
+  EXPECT_LT(got[0] + got[1] + got[2], 250) << "cavity " << got << " photo " << was;
+}
+
+// Lips pressed past each other (the upper inner lip lowered below the raised lower one, the
+// jaw closed) turn the mouth's triangles over: that is no opening.
+TEST(Composite, LipsPressedPastEachOtherShowNoCavity) {
+  Compositor c(face(), photo());
+  Deformer d(face());
+  fap::Frame f = frame_with({{4, 300}, {5, 300}});
+  auto pts = d.deform(f);
+  ASSERT_GT(pts[size_t(vertex("2.2"))].y - pts[size_t(vertex("2.3"))].y, 4.f);  // crossed
+  cv::Mat with;
+  c.render(pts, f, with);
+  // The same frame without the cavity: the warp alone.
+  Warper w;
+  std::vector<Tri> tris;
+  std::vector<cv::Point2f> rest;
+  for (const Triangle& t : face().mesh.triangles) tris.push_back(t.v);
+  for (const MeshVertex& v : face().mesh.vertices) rest.push_back(v.p);
+  cv::Mat warped;
+  w.warp(photo(), rest, pts, tris, warped);
+  EXPECT_EQ(cv::norm(with, warped, cv::NORM_INF), 0.0);
+}
+
 TEST(Composite, ConstantPhotoStaysConstantWhenTheMouthStaysClosed) {
   cv::Mat flat(photo().size(), CV_8UC3, cv::Scalar(90, 140, 200));
   Compositor c(face(), flat);
