@@ -10,6 +10,8 @@
 #include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
+#include <span>
+#include <vector>
 
 #include "feri/track.h"
 
@@ -42,40 +44,65 @@ cv::Vec3f sample(const cv::Mat& img, float x, float y) {
 
 }  // namespace
 
-InnerLipEdges inner_lip_edges(const cv::Mat& ycc, float x, float outer_up, float inner_up, float inner_low, float outer_low) {
+LipColour lip_colour(const cv::Mat& ycc, std::span<const cv::Point2f> lm, bool lower) {
+  // Samples 20-40% of the way from each outer lip point in kColumns to its inner one, on
+  // those columns and halfway between them: the inner guesses may be off by a few pixels,
+  // so the samples stay near the outer points, and the median and its absolute deviation
+  // ignore the few that miss. Each lip has its own: lit from above, franck's upper lip is
+  // darker than his lower one (luminance 100 against 145), whose colour is near his teeth's.
+  std::vector<float> ch[3];
+  auto add = [&](cv::Point2f outer, cv::Point2f inner) {
+    for (float f = 0.2f; f <= 0.4f + 1e-3f; f += 0.1f) {
+      const cv::Point2f p = outer + (inner - outer) * f;
+      const cv::Vec3f c = sample(ycc, p.x, p.y);
+      for (int k = 0; k < 3; ++k) ch[k].push_back(c[k]);
+    }
+  };
+  const int o = lower ? 3 : 0, n = lower ? 2 : 1;
+  for (int i = 0; i < 3; ++i) {
+    add(lm[size_t(kColumns[i][o])], lm[size_t(kColumns[i][n])]);
+    if (i < 2)
+      add((lm[size_t(kColumns[i][o])] + lm[size_t(kColumns[i + 1][o])]) * 0.5f,
+          (lm[size_t(kColumns[i][n])] + lm[size_t(kColumns[i + 1][n])]) * 0.5f);
+  }
+  LipColour lc;
+  for (int k = 0; k < 3; ++k) {
+    std::vector<float>& v = ch[k];
+    std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
+    lc.mean[k] = v[v.size() / 2];
+    for (float& x : v) x = std::fabs(x - lc.mean[k]);
+    std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
+    lc.sigma[k] = std::max(1.4826f * v[v.size() / 2], kMinSigma);
+  }
+  return lc;
+}
+
+float LipColour::distance(const cv::Vec3f& c) const {
+  float s = 0;
+  for (int k = 0; k < 3; ++k) s += (c[k] - mean[k]) * (c[k] - mean[k]) / (sigma[k] * sigma[k]);
+  return std::sqrt(s / 3);
+}
+
+InnerLipEdges inner_lip_edges(const cv::Mat& ycc, const LipColour& upper, const LipColour& lower, float x, float outer_up,
+                              float inner_up, float inner_low, float outer_low) {
   InnerLipEdges e;
   if (!(outer_low - outer_up > 4 * kStep)) return e;
-  // The lips' colour: their outer 20-50% on this column (the outer points are reliable, the
-  // inner guesses may be off by a few pixels, so the samples stay near the outer ones).
-  cv::Vec3f mu(0, 0, 0), var(0, 0, 0);
-  std::vector<cv::Vec3f> lip;
-  for (float f = 0.2f; f <= 0.5f + 1e-3f; f += 0.1f) {
-    lip.push_back(sample(ycc, x, outer_up + (inner_up - outer_up) * f));
-    lip.push_back(sample(ycc, x, outer_low + (inner_low - outer_low) * f));
-  }
-  for (const cv::Vec3f& c : lip) mu += c;
-  mu /= float(lip.size());
-  for (const cv::Vec3f& c : lip)
-    for (int k = 0; k < 3; ++k) var[k] += (c[k] - mu[k]) * (c[k] - mu[k]);
-  for (int k = 0; k < 3; ++k) var[k] = std::max(var[k] / float(lip.size()), kMinSigma * kMinSigma);
-  // The colour distance along the column, from the middle of the upper lip to the middle of
-  // the lower one.
-  const float y0 = outer_up + 0.5f * (inner_up - outer_up), y1 = outer_low + 0.5f * (inner_low - outer_low);
+  // Along the column, from 30% of the way into the upper lip (where its colour was sampled)
+  // to 30% into the lower one: how far each sample is from the nearer lip's colour.
+  const float y0 = outer_up + 0.3f * (inner_up - outer_up), y1 = outer_low + 0.3f * (inner_low - outer_low);
   std::vector<float> d;
   for (float y = y0; y <= y1; y += kStep) {
     const cv::Vec3f c = sample(ycc, x, y);
-    float s = 0;
-    for (int k = 0; k < 3; ++k) s += (c[k] - mu[k]) * (c[k] - mu[k]) / var[k];
-    d.push_back(std::sqrt(s / 3));
+    d.push_back(std::min(upper.distance(c), lower.distance(c)));
   }
   const int n = int(d.size());
   int a = 0, b = n - 1;
   while (a < n && d[size_t(a)] <= kThreshold) ++a;
   while (b >= 0 && d[size_t(b)] <= kThreshold) --b;
-  if (a >= n) return e;  // lip all the way: the mouth is closed on this column
+  // Lip all the way (closed), or not lip where the lip was sampled (the landmarks are off).
+  if (a >= n || a == 0 || b == n - 1) return e;
   // Sub-sample crossing of the threshold between sample i (lip) and j (not lip).
   auto crossing = [&](int i, int j) {
-    if (i < 0 || i >= n) return float(j);
     const float di = d[size_t(i)], dj = d[size_t(j)];
     return float(i) + float(j - i) * (kThreshold - di) / std::max(1e-6f, dj - di);
   };
@@ -97,16 +124,21 @@ void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& lm) {
   cv::cvtColor(bgr(box), ycc, cv::COLOR_BGR2YCrCb);
   ycc.convertTo(ycc, CV_32F);
   const cv::Point2f o(float(box.x), float(box.y));
+  std::vector<cv::Point2f> local(lm.size());
+  for (size_t i = 0; i < lm.size(); ++i) local[i] = lm[i] - o;
+  const LipColour upper = lip_colour(ycc, local, false), lower = lip_colour(ycc, local, true);
   for (const auto& c : kColumns) {
     cv::Point2f& up = lm[size_t(c[1])];
     cv::Point2f& low = lm[size_t(c[2])];
     const float x = 0.5f * (up.x + low.x) - o.x;
-    const InnerLipEdges e = inner_lip_edges(ycc, x, lm[size_t(c[0])].y - o.y, up.y - o.y, low.y - o.y, lm[size_t(c[3])].y - o.y);
+    const InnerLipEdges e = inner_lip_edges(ycc, upper, lower, x, lm[size_t(c[0])].y - o.y, up.y - o.y, low.y - o.y, lm[size_t(c[3])].y - o.y);
+    // Only towards the outer lips. Where dlib errs, it puts an inner point on the teeth (the
+    // renderer's teeth bands); but the colour may take a real mouth's teeth for lip, and a
+    // mouth open behind lip-coloured teeth for a closed one (franck's lower lip and teeth
+    // differ by 2.5 spreads: there the colour's edges lie inside dlib's, which are right).
     if (e.open) {
-      up.y = e.upper + o.y, low.y = e.lower + o.y;
-    } else {
-      // Closed: both inner points lie on the line where the lips meet.
-      up.y = low.y = 0.5f * (up.y + low.y);
+      up.y = std::min(up.y, e.upper + o.y);
+      low.y = std::max(low.y, e.lower + o.y);
     }
   }
 }

@@ -2,7 +2,9 @@
 //
 // Per frame: pyramidal Lucas-Kanade flow of the landmarks and of dense points along the
 // seven edge curves of the FERI method, fused with dlib's 68 landmarks
-// (render::LandmarkDetector), which correct the flow's drift (TrackOptions); the flow points
+// (render::LandmarkDetector), which correct the flow's drift (TrackOptions), their inner lip
+// points moved out to the lips' colour edges where dlib puts them on the teeth
+// (refine_inner_lips); the flow points
 // are pulled back to the curves derived from the landmarks; a one-euro filter smooths the landmarks without lagging on fast motion. The
 // face is detected (dlib HOG) on the first frame and again whenever tracking is lost; once
 // a second a detection on a window around the tracked face verifies it.
@@ -91,18 +93,25 @@ HeadPose estimate_pose(std::span<const cv::Point2f> landmarks, cv::Size image);
 // The inner lip edges (feri/inner_lips.cpp)
 
 struct InnerLipEdges {
-  bool open = false;        // the colour leaves the lips' somewhere on this column
+  bool open = false;           // the colour leaves both lips' somewhere on this column
   float upper = 0, lower = 0;  // y of the upper and lower inner lip edges (when open)
 };
-// One column at x of a YCrCb image (CV_32FC3): from the outer upper lip point's height down
-// to the outer lower one's, with the current guesses of the inner points between. The lip
-// colour is taken on the lips' outer halves; an inner edge is where the colour is more than
-// 3 of its standard deviations (at least 4 levels) away from it (teeth, the cavity), to a
-// quarter of a pixel.
-InnerLipEdges inner_lip_edges(const cv::Mat& ycc, float x, float outer_up, float inner_up, float inner_low, float outer_low);
-// The inner lip middles and midpoints (61-63, 65-67) of 68 landmarks moved to the lips'
-// edges in `bgr` (their heights only): on the edges where the mouth is open, on the mean of
-// the two where it is closed (the lips meet on one line).
+// A lip's colour in a YCrCb image (CV_32FC3) with 68 landmarks in its pixels: the median
+// and the spread (1.4826 x the median absolute deviation, at least 4 levels) per channel of
+// samples on the upper (or lower) lip near its outer contour.
+struct LipColour {
+  cv::Vec3f mean, sigma;
+  float distance(const cv::Vec3f& ycc) const;  // RMS over the channels, in spreads
+};
+LipColour lip_colour(const cv::Mat& ycc, std::span<const cv::Point2f> landmarks, bool lower);
+// One column at x: from the outer upper lip point's height down to the outer lower one's,
+// with the current guesses of the inner points between. An inner edge is where the colour
+// is more than 3 spreads from both lips' (teeth, the cavity), to a quarter of a pixel.
+InnerLipEdges inner_lip_edges(const cv::Mat& ycc, const LipColour& upper, const LipColour& lower, float x, float outer_up,
+                              float inner_up, float inner_low, float outer_low);
+// The inner lip middles and midpoints (61-63, 65-67) of 68 landmarks moved out to the
+// lips' edges in `bgr` where the mouth is open and the edges lie further out than the
+// points (their heights only).
 void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& landmarks);
 
 // ---------------------------------------------------------------------------------------

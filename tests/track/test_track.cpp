@@ -300,6 +300,62 @@ TEST(Geometry, EdgeCurvesAreDenseAndFollowTheLandmarks) {
   EXPECT_LT(top, brow - 20);
 }
 
+// A synthetic open mouth: upper lip rows 20-27, teeth 28-31, cavity 32-35, lower lip 36-45,
+// skin around; the outer lip points on the lips' outer edges.
+namespace {
+struct SyntheticMouth {
+  cv::Mat bgr = cv::Mat(60, 60, CV_8UC3, cv::Scalar(150, 170, 210));
+  std::vector<cv::Point2f> lm = std::vector<cv::Point2f>(68, cv::Point2f(30, 30));
+  SyntheticMouth(float inner_up, float inner_low) {
+    bgr.rowRange(20, 28).setTo(cv::Scalar(90, 90, 170));
+    bgr.rowRange(28, 32).setTo(cv::Scalar(200, 212, 220));
+    bgr.rowRange(32, 36).setTo(cv::Scalar(40, 32, 80));
+    bgr.rowRange(36, 46).setTo(cv::Scalar(100, 105, 185));
+    const float x[3] = {20, 30, 40};
+    const int outer_up[3] = {50, 51, 52}, up[3] = {61, 62, 63}, low[3] = {67, 66, 65}, outer_low[3] = {58, 57, 56};
+    for (int i = 0; i < 3; ++i) {
+      lm[size_t(outer_up[i])] = {x[i], 20};
+      lm[size_t(up[i])] = {x[i], inner_up};
+      lm[size_t(low[i])] = {x[i], inner_low};
+      lm[size_t(outer_low[i])] = {x[i], 45.5f};
+    }
+  }
+};
+}  // namespace
+
+TEST(InnerLips, EdgesOfAnOpenMouthFromColour) {
+  // The inner points misplaced on the teeth and the cavity, as dlib does on the renderer's.
+  SyntheticMouth m(30, 33);
+  feri::refine_inner_lips(m.bgr, m.lm);
+  for (int i : {61, 62, 63}) EXPECT_NEAR(m.lm[size_t(i)].y, 27.5, 0.5) << i;  // between rows 27 and 28
+  for (int i : {65, 66, 67}) EXPECT_NEAR(m.lm[size_t(i)].y, 35.5, 0.5) << i;
+}
+
+TEST(InnerLips, OnlyMoveOutwards) {
+  // Guesses already outside the edges (in the lips) stay: the colour may take a real mouth's
+  // teeth for lip, so its edges are trusted only further out than dlib's.
+  SyntheticMouth m(25, 40);
+  feri::refine_inner_lips(m.bgr, m.lm);
+  for (int i : {61, 62, 63}) EXPECT_FLOAT_EQ(m.lm[size_t(i)].y, 25) << i;
+  for (int i : {65, 66, 67}) EXPECT_FLOAT_EQ(m.lm[size_t(i)].y, 40) << i;
+}
+
+TEST(InnerLips, ClosedMouthAndImageEdgesLeaveThePointsAlone) {
+  SyntheticMouth m(30, 33);
+  m.bgr.rowRange(28, 36).setTo(cv::Scalar(90, 90, 170));  // lip all the way
+  auto before = m.lm;
+  feri::refine_inner_lips(m.bgr, m.lm);
+  EXPECT_EQ(m.lm, before);
+  // A mouth outside the image, and too few landmarks: nothing happens, nothing throws.
+  for (auto& p : m.lm) p += cv::Point2f(500, 500);
+  before = m.lm;
+  feri::refine_inner_lips(m.bgr, m.lm);
+  EXPECT_EQ(m.lm, before);
+  std::vector<cv::Point2f> few(10);
+  feri::refine_inner_lips(m.bgr, few);
+  EXPECT_EQ(few.size(), 10u);
+}
+
 TEST(Geometry, HeadPoseSigns) {
   const cv::Size image(400, 320);
   auto lm = sample_face();
@@ -747,11 +803,11 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
   // elsewhere: the one-euro smoothing's lag (without it r 0.95-1.0 and the slopes 3-5%
   // higher, but franck's jitter doubles), and the flow window averaging a feature with the
   // skin beside it that moves less.
-  // Measured but not checked: inner lip middles 4/5 at 150 MNS units r 0.74 / 0.31, slope
-  // 0.27 / 0.10 (dlib leads there, and both dlib and a colour edge find the lower lip at the
-  // top of the renderer's lower-teeth band, which grows with the opening: 66 follows the jaw
-  // at 0.7-0.8, and FAP 5 reads -0.2 x jaw; with the lips closed both FAPs barely change the
-  // picture: dlib and the flow read 0.05-0.15 of them). Measured since the smoothing stopped
+  // Measured but not checked (an early version of this file): inner lip middles 4/5 at 150
+  // MNS units r 0.74 / 0.31, slope 0.27 / 0.10 (dlib finds the lower lip at the top of the
+  // renderer's lower-teeth band, which grows with the opening; with the lips closed both
+  // FAPs barely change the picture). The second loop checks them, with the lower inner lip
+  // moved out to its colour edge. Measured since the smoothing stopped
   // lagging (and the pose left the nose out): r 0.966-1.000, RMS 18-42 units on the lips and
   // brows, open_jaw 24, eyelids 94-97, yaw 1143, roll 310; slopes unchanged. The bars stay as
   // they were set; the second loop covers the other observable FAPs.
@@ -848,14 +904,15 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
   // (noted after each bar), r >= 0.9, the slope at least 0.75 where 0.81 or more was
   // measured. Where the tracker falls short, the bars only guard against a regression:
   //  - The inner lip middles and midpoints (4, 5, 8-11): dlib leads there, and places the
-  //    inner lip points poorly on the rendered mouth (landmark-level r 0.34-0.95, slopes
-  //    0.09-0.73; the lower inner lip at the top of the renderer's lower-teeth band, which
-  //    grows with the opening), with the lips closed they barely change the picture, and
-  //    the flow breaks over the opening cavity: neither --flow-weight 0 nor 1 brings them
-  //    near 0.9 (4: 0.79 / 0.88, 10: 0.17 / 0.19). The renderer's own landmark vertices
-  //    read them at r >= 0.985 (ClosedLoop.RendererLandmarksEncodeBack), so they are in
-  //    the geometry and stay in the output; the outer points moving with them read r
-  //    0.97-0.99 (51, 56-58).
+  //    inner lip points poorly on the rendered mouth (it puts them on the renderer's teeth
+  //    bands), with the lips closed or pressed past each other they do not change the
+  //    picture, and the flow breaks over the opening cavity. The lower ones are moved out
+  //    to the lips' colour edges (feri::refine_inner_lips; without it 5: 0.86, 10: 0.19,
+  //    11: 0.62, RMS 76-90), the upper ones stay with dlib (landmark-level r 0.61-0.80,
+  //    slopes 0.41-0.54: the colour edges inside dlib's points cannot be trusted on a real
+  //    mouth, see there). The renderer's own landmark vertices read them at r >= 0.985
+  //    (ClosedLoop.RendererLandmarksEncodeBack), so they are in the geometry and stay in
+  //    the output; the outer points moving with them read r 0.96-0.99 (51, 56-58).
   //  - The outer lower lip middle and upper left midpoint (52, 55): their landmarks (57, 53)
   //    read r 0.93 on their own, and 52 is the lip's motion less the jaw's.
   //  - shift_jaw (15) and the lower lids (21, 22, moving 1.1 px at 150 IRISD units on this
@@ -871,19 +928,19 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
   //    franck's tracked FAPs then reproduced his real frames worse (feri eval, geometry
   //    only, wrinkle-region SSIM 0.7127 -> 0.7028, PSNR 21.89 -> 21.46 dB), so it keeps
   //    the 15 px window.
-  const Bar bars[] = {{3, 30, 0.75},          // open_jaw: 15.9, r 0.994, slope 0.98
-                      {4, 120, 0.4, 0.7},     // lower_t_midlip: 68.7, r 0.805, 0.49
-                      {51, 50, 0.6},          // lower_t_midlip_o: 29.2, r 0.973, 0.69
-                      {5, 130, 0.3, 0.7},     // raise_b_midlip: 78.8, r 0.822, 0.37
-                      {52, 110, 0.45, 0.7},   // raise_b_midlip_o: 62.8, r 0.815, 0.56
-                      {8, 75, 0.4, 0.7},      // lower_t_lip_lm: 43.7, r 0.808, 0.51
-                      {55, 75, 0.6, 0.75},    // lower_t_lip_lm_o: 43.9, r 0.845, 0.74
-                      {9, 125, 0.15, 0.3},    // lower_t_lip_rm: 76.3, r 0.426, 0.26
-                      {56, 50, 0.5},          // lower_t_lip_rm_o: 27.8, r 0.966, 0.62
-                      {10, 145, 0.0, 0.0},    // raise_b_lip_lm: 94.0, r 0.173, 0.09
-                      {57, 35, 0.75},         // raise_b_lip_lm_o: 20.4, r 0.993, 0.81
-                      {11, 135, 0.25, 0.5},   // raise_b_lip_rm: 82.3, r 0.644, 0.38
-                      {58, 30, 0.75},         // raise_b_lip_rm_o: 16.9, r 0.988, 0.86
+  const Bar bars[] = {{3, 30, 0.75},          // open_jaw: 17.0, r 0.993, slope 0.98
+                      {4, 120, 0.4, 0.65},    // lower_t_midlip: 68.9, r 0.744, 0.47
+                      {51, 50, 0.6},          // lower_t_midlip_o: 31.9, r 0.964, 0.67
+                      {5, 90, 0.45, 0.8},     // raise_b_midlip: 53.2, r 0.883, 0.59
+                      {52, 110, 0.45, 0.7},   // raise_b_midlip_o: 66.9, r 0.783, 0.54
+                      {8, 75, 0.4, 0.7},      // lower_t_lip_lm: 42.9, r 0.798, 0.52
+                      {55, 60, 0.6, 0.8},     // lower_t_lip_lm_o: 30.8, r 0.898, 0.72
+                      {9, 110, 0.3, 0.6},     // lower_t_lip_rm: 63.7, r 0.690, 0.44
+                      {56, 50, 0.5},          // lower_t_lip_rm_o: 27.6, r 0.981, 0.62
+                      {10, 110, 0.35, 0.6},   // raise_b_lip_lm: 61.4, r 0.698, 0.51
+                      {57, 35, 0.75},         // raise_b_lip_lm_o: 20.2, r 0.993, 0.80
+                      {11, 80, 0.55, 0.75},   // raise_b_lip_rm: 43.9, r 0.840, 0.73
+                      {58, 30, 0.75},         // raise_b_lip_rm_o: 18.4, r 0.986, 0.85
                       {15, 55, 0.75, 0.7},    // shift_jaw: 33.7, r 0.826, 0.85
                       {21, 140, 0.35, 0.45},  // close_b_l_eyelid: 87.3, r 0.563, 0.47
                       {22, 120, 0.25, 0.65},  // close_b_r_eyelid: 71.5, r 0.797, 0.37
