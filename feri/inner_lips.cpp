@@ -23,6 +23,7 @@ constexpr int kColumns[3][4] = {{50, 61, 67, 58}, {51, 62, 66, 57}, {52, 63, 65,
 constexpr float kStep = 0.25f;     // profile sampling, pixels
 constexpr float kThreshold = 3.f;  // colour distance (lip standard deviations) that is not lip
 constexpr float kMinSigma = 4.f;   // YCrCb levels: the floor of the lip colour's spread
+constexpr double kMinOpening = 0.05;  // inter-ocular distances: thinner is the line where the lips meet
 
 // Bilinear sample of a CV_32FC3 image, the mean of the columns x-1, x, x+1 (the lip line's
 // texture and the codec's noise averaged a little across).
@@ -84,7 +85,7 @@ float LipColour::distance(const cv::Vec3f& c) const {
 }
 
 InnerLipEdges inner_lip_edges(const cv::Mat& ycc, const LipColour& upper, const LipColour& lower, float x, float outer_up,
-                              float inner_up, float inner_low, float outer_low) {
+                              float inner_up, float inner_low, float outer_low, float min_opening) {
   InnerLipEdges e;
   if (!(outer_low - outer_up > 4 * kStep)) return e;
   // Along the column, from 30% of the way into the upper lip (where its colour was sampled)
@@ -99,8 +100,11 @@ InnerLipEdges inner_lip_edges(const cv::Mat& ycc, const LipColour& upper, const 
   int a = 0, b = n - 1;
   while (a < n && d[size_t(a)] <= kThreshold) ++a;
   while (b >= 0 && d[size_t(b)] <= kThreshold) --b;
-  // Lip all the way (closed), or not lip where the lip was sampled (the landmarks are off).
-  if (a >= n || a == 0 || b == n - 1) return e;
+  // Lip all the way (closed), or not lip where the lip was sampled (the landmarks are off),
+  // or only the dark line between closed lips (franck's is 1-2 px: read as an opening, it
+  // moved his closed upper inner lip up by as much, and the auto neutral frame went from a
+  // closed mouth to a faint smile).
+  if (a >= n || a == 0 || b == n - 1 || float(b - a) * kStep < min_opening) return e;
   // Sub-sample crossing of the threshold between sample i (lip) and j (not lip).
   auto crossing = [&](int i, int j) {
     const float di = d[size_t(i)], dj = d[size_t(j)];
@@ -127,11 +131,13 @@ void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& lm) {
   std::vector<cv::Point2f> local(lm.size());
   for (size_t i = 0; i < lm.size(); ++i) local[i] = lm[i] - o;
   const LipColour upper = lip_colour(ycc, local, false), lower = lip_colour(ycc, local, true);
+  const float min_opening = float(kMinOpening * inter_ocular(lm));
   for (const auto& c : kColumns) {
     cv::Point2f& up = lm[size_t(c[1])];
     cv::Point2f& low = lm[size_t(c[2])];
     const float x = 0.5f * (up.x + low.x) - o.x;
-    const InnerLipEdges e = inner_lip_edges(ycc, upper, lower, x, lm[size_t(c[0])].y - o.y, up.y - o.y, low.y - o.y, lm[size_t(c[3])].y - o.y);
+    const InnerLipEdges e = inner_lip_edges(ycc, upper, lower, x, lm[size_t(c[0])].y - o.y, up.y - o.y, low.y - o.y,
+                                            lm[size_t(c[3])].y - o.y, min_opening);
     // Only towards the outer lips. Where dlib errs, it puts an inner point on the teeth (the
     // renderer's teeth bands); but the colour may take a real mouth's teeth for lip, and a
     // mouth open behind lip-coloured teeth for a closed one (franck's lower lip and teeth

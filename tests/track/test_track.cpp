@@ -929,17 +929,17 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
   //    only, wrinkle-region SSIM 0.7127 -> 0.7028, PSNR 21.89 -> 21.46 dB), so it keeps
   //    the 15 px window.
   const Bar bars[] = {{3, 30, 0.75},          // open_jaw: 17.0, r 0.993, slope 0.98
-                      {4, 120, 0.4, 0.65},    // lower_t_midlip: 68.9, r 0.744, 0.47
+                      {4, 120, 0.4, 0.65},    // lower_t_midlip: 69.0, r 0.743, 0.47
                       {51, 50, 0.6},          // lower_t_midlip_o: 31.9, r 0.964, 0.67
-                      {5, 90, 0.45, 0.8},     // raise_b_midlip: 53.2, r 0.883, 0.59
+                      {5, 90, 0.45, 0.8},     // raise_b_midlip: 54.5, r 0.877, 0.57
                       {52, 110, 0.45, 0.7},   // raise_b_midlip_o: 66.9, r 0.783, 0.54
-                      {8, 75, 0.4, 0.7},      // lower_t_lip_lm: 42.9, r 0.798, 0.52
+                      {8, 75, 0.4, 0.7},      // lower_t_lip_lm: 43.1, r 0.792, 0.52
                       {55, 60, 0.6, 0.8},     // lower_t_lip_lm_o: 30.8, r 0.898, 0.72
                       {9, 110, 0.3, 0.6},     // lower_t_lip_rm: 63.7, r 0.690, 0.44
                       {56, 50, 0.5},          // lower_t_lip_rm_o: 27.6, r 0.981, 0.62
-                      {10, 110, 0.35, 0.6},   // raise_b_lip_lm: 61.4, r 0.698, 0.51
+                      {10, 110, 0.35, 0.6},   // raise_b_lip_lm: 62.1, r 0.689, 0.50
                       {57, 35, 0.75},         // raise_b_lip_lm_o: 20.2, r 0.993, 0.80
-                      {11, 80, 0.55, 0.75},   // raise_b_lip_rm: 43.9, r 0.840, 0.73
+                      {11, 80, 0.55, 0.75},   // raise_b_lip_rm: 44.8, r 0.831, 0.72
                       {58, 30, 0.75},         // raise_b_lip_rm_o: 18.4, r 0.986, 0.85
                       {15, 55, 0.75, 0.7},    // shift_jaw: 33.7, r 0.826, 0.85
                       {21, 140, 0.35, 0.45},  // close_b_l_eyelid: 87.3, r 0.563, 0.47
