@@ -113,6 +113,15 @@ InnerLipEdges inner_lip_edges(const cv::Mat& ycc, const LipColour& upper, const 
   e.open = true;
   e.upper = y0 + kStep * crossing(a - 1, a);
   e.lower = y0 + kStep * crossing(b + 1, b);
+  // How like a lip the column is from each guess to a pixel short of the edge found inside
+  // it (the last pixel is the edge's own blur).
+  auto worst = [&](float from, float to) {
+    float m = 0;
+    for (int i = std::max(0, int((from - y0) / kStep)); i < n && y0 + float(i) * kStep < to - 1.f; ++i) m = std::max(m, d[size_t(i)]);
+    return m;
+  };
+  e.upper_doubt = e.upper > inner_up ? worst(inner_up, e.upper) : 0.f;
+  e.lower_doubt = e.lower < inner_low ? worst(e.lower + 1.f, inner_low + 1.f) : 0.f;
   return e;
 }
 
@@ -138,13 +147,13 @@ void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& lm) {
     const float x = 0.5f * (up.x + low.x) - o.x;
     const InnerLipEdges e = inner_lip_edges(ycc, upper, lower, x, lm[size_t(c[0])].y - o.y, up.y - o.y, low.y - o.y,
                                             lm[size_t(c[3])].y - o.y, min_opening);
-    // Only towards the outer lips. Where dlib errs, it puts an inner point on the teeth (the
-    // renderer's teeth bands); but the colour may take a real mouth's teeth for lip, and a
-    // mouth open behind lip-coloured teeth for a closed one (franck's lower lip and teeth
-    // differ by 2.5 spreads: there the colour's edges lie inside dlib's, which are right).
+    // Into the mouth only over clear lip. Where dlib errs on the renderer's mouth, it puts
+    // an inner point on the teeth bands or short of them in the lip; but the colour may
+    // take a real mouth's teeth for lip (franck's lower lip and teeth differ by 2.5
+    // spreads: there the colour's edges lie inside dlib's, which are right).
     if (e.open) {
-      up.y = std::min(up.y, e.upper + o.y);
-      low.y = std::max(low.y, e.lower + o.y);
+      if (e.upper + o.y < up.y || e.upper_doubt < kThreshold / 2) up.y = e.upper + o.y;
+      if (e.lower + o.y > low.y || e.lower_doubt < kThreshold / 2) low.y = e.lower + o.y;
     }
   }
 }

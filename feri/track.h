@@ -3,8 +3,7 @@
 // Per frame: pyramidal Lucas-Kanade flow of the landmarks and of dense points along the
 // seven edge curves of the FERI method, fused with dlib's 68 landmarks
 // (render::LandmarkDetector), which correct the flow's drift (TrackOptions), their inner lip
-// points moved out to the lips' colour edges where dlib puts them on the teeth
-// (refine_inner_lips); the flow points
+// points moved to the lips' colour edges (refine_inner_lips); the flow points
 // are pulled back to the curves derived from the landmarks; a one-euro filter smooths the landmarks without lagging on fast motion. The
 // face is detected (dlib HOG) on the first frame and again whenever tracking is lost; once
 // a second a detection on a window around the tracked face verifies it.
@@ -95,6 +94,9 @@ HeadPose estimate_pose(std::span<const cv::Point2f> landmarks, cv::Size image);
 struct InnerLipEdges {
   bool open = false;           // the colour leaves both lips' somewhere on this column
   float upper = 0, lower = 0;  // y of the upper and lower inner lip edges (when open)
+  // Where an edge lies inside the guess (further into the mouth): the largest colour
+  // distance between the two, in spreads (0 where the edge lies outside it).
+  float upper_doubt = 0, lower_doubt = 0;
 };
 // A lip's colour in a YCrCb image (CV_32FC3) with 68 landmarks in its pixels: the median
 // and the spread (1.4826 x the median absolute deviation, at least 4 levels) per channel of
@@ -110,9 +112,10 @@ LipColour lip_colour(const cv::Mat& ycc, std::span<const cv::Point2f> landmarks,
 // open when the edges are less than min_opening pixels apart.
 InnerLipEdges inner_lip_edges(const cv::Mat& ycc, const LipColour& upper, const LipColour& lower, float x, float outer_up,
                               float inner_up, float inner_low, float outer_low, float min_opening);
-// The inner lip middles and midpoints (61-63, 65-67) of 68 landmarks moved out to the
-// lips' edges in `bgr` where the mouth is open by at least 0.05 inter-ocular distances and
-// the edges lie further out than the points (their heights only).
+// The inner lip middles and midpoints (61-63, 65-67) of 68 landmarks moved to the lips'
+// edges in `bgr` (their heights only) where the mouth is open by at least 0.05 inter-ocular
+// distances: out to an edge further out than the point, in to one further in only where
+// the colour between is clearly lip (within 1.5 spreads).
 void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& landmarks);
 
 // ---------------------------------------------------------------------------------------

@@ -331,13 +331,20 @@ TEST(InnerLips, EdgesOfAnOpenMouthFromColour) {
   for (int i : {65, 66, 67}) EXPECT_NEAR(m.lm[size_t(i)].y, 35.5, 0.5) << i;
 }
 
-TEST(InnerLips, OnlyMoveOutwards) {
-  // Guesses already outside the edges (in the lips) stay: the colour may take a real mouth's
-  // teeth for lip, so its edges are trusted only further out than dlib's.
+TEST(InnerLips, MoveIntoTheMouthOnlyOverClearLip) {
+  // Guesses inside the lips, clear lip colour up to the edges: they move to the edges.
   SyntheticMouth m(25, 40);
   feri::refine_inner_lips(m.bgr, m.lm);
-  for (int i : {61, 62, 63}) EXPECT_FLOAT_EQ(m.lm[size_t(i)].y, 25) << i;
-  for (int i : {65, 66, 67}) EXPECT_FLOAT_EQ(m.lm[size_t(i)].y, 40) << i;
+  for (int i : {61, 62, 63}) EXPECT_NEAR(m.lm[size_t(i)].y, 27.5, 0.5) << i;
+  for (int i : {65, 66, 67}) EXPECT_NEAR(m.lm[size_t(i)].y, 35.5, 0.5) << i;
+  // Between the guess and the edge, a band 2 spreads from the lip's colour (lip by the
+  // threshold, but as near as franck's teeth are to his lower lip): the guesses stay.
+  SyntheticMouth t(23, 42);
+  t.bgr.rowRange(24, 28).setTo(cv::Scalar(76, 76, 156));
+  t.bgr.rowRange(36, 40).setTo(cv::Scalar(114, 119, 199));
+  feri::refine_inner_lips(t.bgr, t.lm);
+  for (int i : {61, 62, 63}) EXPECT_FLOAT_EQ(t.lm[size_t(i)].y, 23) << i;
+  for (int i : {65, 66, 67}) EXPECT_FLOAT_EQ(t.lm[size_t(i)].y, 42) << i;
 }
 
 TEST(InnerLips, ClosedMouthAndImageEdgesLeaveThePointsAlone) {
@@ -906,11 +913,10 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
   //  - The inner lip middles and midpoints (4, 5, 8-11): dlib leads there, and places the
   //    inner lip points poorly on the rendered mouth (it puts them on the renderer's teeth
   //    bands), with the lips closed or pressed past each other they do not change the
-  //    picture, and the flow breaks over the opening cavity. The lower ones are moved out
-  //    to the lips' colour edges (feri::refine_inner_lips; without it 5: 0.86, 10: 0.19,
-  //    11: 0.62, RMS 76-90), the upper ones stay with dlib (landmark-level r 0.61-0.80,
-  //    slopes 0.41-0.54: the colour edges inside dlib's points cannot be trusted on a real
-  //    mouth, see there). The renderer's own landmark vertices read them at r >= 0.985
+  //    picture, and the flow breaks over the opening cavity. They are moved to the lips'
+  //    colour edges (feri::refine_inner_lips; without it 4: 0.74, 5: 0.86, 8: 0.79, 9:
+  //    0.61, 10: 0.19, 11: 0.62, RMS 43-90); what remains is mostly the closed and pressed
+  //    frames. The renderer's own landmark vertices read them at r >= 0.985
   //    (ClosedLoop.RendererLandmarksEncodeBack), so they are in the geometry and stay in
   //    the output; the outer points moving with them read r 0.96-0.99 (51, 56-58).
   //  - The outer lower lip middle and upper left midpoint (52, 55): their landmarks (57, 53)
@@ -929,17 +935,17 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
   //    only, wrinkle-region SSIM 0.7127 -> 0.7028, PSNR 21.89 -> 21.46 dB), so it keeps
   //    the 15 px window.
   const Bar bars[] = {{3, 30, 0.75},          // open_jaw: 17.0, r 0.993, slope 0.98
-                      {4, 120, 0.4, 0.65},    // lower_t_midlip: 69.0, r 0.743, 0.47
+                      {4, 85, 0.4, 0.8},      // lower_t_midlip: 54.4, r 0.848, 0.48
                       {51, 50, 0.6},          // lower_t_midlip_o: 31.9, r 0.964, 0.67
-                      {5, 90, 0.45, 0.8},     // raise_b_midlip: 54.5, r 0.877, 0.57
+                      {5, 90, 0.45, 0.8},     // raise_b_midlip: 53.6, r 0.882, 0.58
                       {52, 110, 0.45, 0.7},   // raise_b_midlip_o: 66.9, r 0.783, 0.54
-                      {8, 75, 0.4, 0.7},      // lower_t_lip_lm: 43.1, r 0.792, 0.52
+                      {8, 65, 0.45, 0.75},    // lower_t_lip_lm: 36.8, r 0.821, 0.63
                       {55, 60, 0.6, 0.8},     // lower_t_lip_lm_o: 30.8, r 0.898, 0.72
-                      {9, 110, 0.3, 0.6},     // lower_t_lip_rm: 63.7, r 0.690, 0.44
+                      {9, 100, 0.3, 0.6},     // lower_t_lip_rm: 57.4, r 0.669, 0.40
                       {56, 50, 0.5},          // lower_t_lip_rm_o: 27.6, r 0.981, 0.62
-                      {10, 110, 0.35, 0.6},   // raise_b_lip_lm: 62.1, r 0.689, 0.50
+                      {10, 110, 0.35, 0.6},   // raise_b_lip_lm: 62.3, r 0.685, 0.50
                       {57, 35, 0.75},         // raise_b_lip_lm_o: 20.2, r 0.993, 0.80
-                      {11, 80, 0.55, 0.75},   // raise_b_lip_rm: 44.8, r 0.831, 0.72
+                      {11, 80, 0.55, 0.75},   // raise_b_lip_rm: 43.4, r 0.842, 0.74
                       {58, 30, 0.75},         // raise_b_lip_rm_o: 18.4, r 0.986, 0.85
                       {15, 55, 0.75, 0.7},    // shift_jaw: 33.7, r 0.826, 0.85
                       {21, 140, 0.35, 0.45},  // close_b_l_eyelid: 87.3, r 0.563, 0.47
