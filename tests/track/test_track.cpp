@@ -587,7 +587,7 @@ TEST_F(Franck, CommandWritesTheFapFileCurvesAndOverlay) {
   while (ov.read(m)) ++n;
   EXPECT_EQ(n, 48);
   EXPECT_EQ(listing(d), (std::set<std::string>{"f.fap", "c.json", "o.mkv"}));
-  fs::remove_all(d);
+  if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -711,7 +711,8 @@ fap::Stream loop_stream(const char* name, int n, Fill fill) {
 }
 
 // Renders `s` on the default face with `feri render` in `d`, tracks the video with
-// `feri track --neutral-frame 0` into `back`.
+// `feri track --neutral-frame 0` into `back`. The tests remove `d` when they pass, unless
+// FERI_TEST_KEEP is set (to look at the video, the FAP files and `feri dump` of them).
 void render_and_track(const fap::Stream& s, const fs::path& d, fap::Stream& back) {
   fs::create_directories(d);
   std::ofstream(d / "in.fap") << fap::write_string(s);
@@ -836,7 +837,7 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
                       {19, 170, 0.3},     // close_t_l_eyelid: 106, 0.40
                       {20, 170, 0.3}};    // close_t_r_eyelid: 104, 0.43
   expect_recovered(s, back, bars, "closed loop");
-  fs::remove_all(d);
+  if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
 }
 
 namespace {
@@ -959,7 +960,7 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
                       {63, 40, 0.4},          // raise_nose: 21.3, r 0.998, 0.50
                       {64, 40, 0.35}};        // bend_nose: 22.4, r 0.993, 0.46
   expect_recovered(s, back, bars, "closed loop 2");
-  fs::remove_all(d);
+  if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
 }
 
 // Head pitch (48), which neither file above moves: the head nods 0.1 rad (5.7 degrees)
@@ -983,5 +984,5 @@ TEST(ClosedLoop, HeadPitchIsRecovered) {
   const Bar bars[] = {{48, 2500, 0.75},          // head_pitch
                       {3, 230, 0.45, 0.4}};      // open_jaw under the nod
   expect_recovered(s, back, bars, "closed loop 3");
-  fs::remove_all(d);
+  if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
 }
