@@ -64,8 +64,28 @@ void BM_ShapePredictor(benchmark::State& state) {
 }
 BENCHMARK(BM_ShapePredictor)->Unit(benchmark::kMicrosecond);
 
+// The inner lips' colour edges on the same frame (per shape prediction; compare with the above).
+void BM_RefineInnerLips(benchmark::State& state) {
+  if (!have_data(state)) return;
+  feri::render::VideoReader r(feri::data::find(feri::data::Item::FranckVideo)->string());
+  cv::Mat bgr;
+  r.read(bgr);
+  const auto faces = detector()->detect(bgr);
+  if (faces.empty()) {
+    state.SkipWithError("no face in franck.mp4's first frame");
+    return;
+  }
+  const std::vector<cv::Point2f> lm = detector()->landmarks(bgr, faces[0].box);
+  for (auto _ : state) {
+    std::vector<cv::Point2f> l = lm;
+    feri::refine_inner_lips(bgr, l);
+    benchmark::DoNotOptimize(l.data());
+  }
+}
+BENCHMARK(BM_RefineInnerLips)->Unit(benchmark::kMicrosecond);
+
 // Arguments: landmark interval (shape predictor every N frames), threaded decoding (0/1),
-// batch (frames whose shape predictions run in parallel).
+// batch (frames whose shape predictions run in parallel), the inner lips' colour edges (0/1).
 void BM_Track(benchmark::State& state) {
   if (!have_data(state)) return;
   const std::string path = feri::data::find(feri::data::Item::FranckVideo)->string();
@@ -74,6 +94,7 @@ void BM_Track(benchmark::State& state) {
   o.landmark_interval = int(state.range(0));
   o.threaded_decode = state.range(1) != 0;
   o.batch = int(state.range(2));
+  o.refine_lips = state.range(3) != 0;
   const auto* det = detector();
   int64_t frames = 0, lost = 0, predictions = 0, detections = 0;
   for (auto _ : state) {
@@ -87,12 +108,13 @@ void BM_Track(benchmark::State& state) {
   state.counters["predictions"] = double(predictions) / double(state.iterations());
 }
 BENCHMARK(BM_Track)
-    ->ArgNames({"interval", "decode_thread", "batch"})
-    ->Args({1, 1, 2})
-    ->Args({1, 1, 1})
-    ->Args({1, 0, 1})
-    ->Args({2, 1, 1})
-    ->Args({3, 1, 1})
+    ->ArgNames({"interval", "decode_thread", "batch", "lip_edges"})
+    ->Args({1, 1, 2, 1})
+    ->Args({1, 1, 1, 1})
+    ->Args({1, 1, 1, 0})
+    ->Args({1, 0, 1, 1})
+    ->Args({2, 1, 1, 1})
+    ->Args({3, 1, 1, 1})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->Iterations(2);
