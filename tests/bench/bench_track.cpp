@@ -49,33 +49,36 @@ void BM_DecodeOnly(benchmark::State& state) {
 }
 BENCHMARK(BM_DecodeOnly)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
 
-// dlib's 68-landmark shape predictor alone on one franck frame (the tracker's main cost).
-void BM_ShapePredictor(benchmark::State& state) {
-  if (!have_data(state)) return;
+// franck.mp4's first frame and the detector's box of its face; false (the benchmark skipped
+// with the reason) when the data or the face is absent.
+bool first_frame_face(benchmark::State& state, cv::Mat& bgr, cv::Rect& box) {
+  if (!have_data(state)) return false;
   feri::render::VideoReader r(feri::data::find(feri::data::Item::FranckVideo)->string());
-  cv::Mat bgr;
   r.read(bgr);
   const auto faces = detector()->detect(bgr);
   if (faces.empty()) {
     state.SkipWithError("no face in franck.mp4's first frame");
-    return;
+    return false;
   }
-  for (auto _ : state) benchmark::DoNotOptimize(detector()->landmarks(bgr, faces[0].box));
+  box = faces[0].box;
+  return true;
+}
+
+// dlib's 68-landmark shape predictor alone on one franck frame (the tracker's main cost).
+void BM_ShapePredictor(benchmark::State& state) {
+  cv::Mat bgr;
+  cv::Rect box;
+  if (!first_frame_face(state, bgr, box)) return;
+  for (auto _ : state) benchmark::DoNotOptimize(detector()->landmarks(bgr, box));
 }
 BENCHMARK(BM_ShapePredictor)->Unit(benchmark::kMicrosecond);
 
 // The inner lips' colour edges on the same frame (per shape prediction; compare with the above).
 void BM_RefineInnerLips(benchmark::State& state) {
-  if (!have_data(state)) return;
-  feri::render::VideoReader r(feri::data::find(feri::data::Item::FranckVideo)->string());
   cv::Mat bgr;
-  r.read(bgr);
-  const auto faces = detector()->detect(bgr);
-  if (faces.empty()) {
-    state.SkipWithError("no face in franck.mp4's first frame");
-    return;
-  }
-  const std::vector<cv::Point2f> lm = detector()->landmarks(bgr, faces[0].box);
+  cv::Rect box;
+  if (!first_frame_face(state, bgr, box)) return;
+  const std::vector<cv::Point2f> lm = detector()->landmarks(bgr, box);
   for (auto _ : state) {
     std::vector<cv::Point2f> l = lm;
     feri::refine_inner_lips(bgr, l);
