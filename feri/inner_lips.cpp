@@ -1,16 +1,20 @@
 // The inner lip edges from colour (feri/track.h: refine_inner_lips).
 //
-// dlib's shape predictor places the inner lip middles poorly on an opening mouth: on the
-// rendered default face it follows the teeth and the jaw rather than the lips (landmark r
-// 0.46-0.95 against the renderer's vertices, slopes 0.3-0.76), and the flow breaks over the
-// cavity. The lips themselves are easy to see: between the outer lip points (which dlib and
-// the flow track well), each column of an open mouth runs lip, then teeth or cavity, then
-// lip again. The lip colour is sampled on the lips' outer halves of that same column, so
-// it follows the lighting and the person; the inner edges are where the colour leaves it.
+// dlib's shape predictor places the inner lip points poorly on the renderer's open mouth: it
+// follows the teeth bands and the jaw rather than the lips (landmark r 0.46-0.95 against
+// the renderer's vertices, slopes 0.3-0.76), and the flow breaks over the cavity. The lips
+// themselves are easy to see there: between the outer lip points (which dlib and the flow
+// track well), each column of an open mouth runs lip, then teeth or cavity, then lip again.
+// Each lip's colour is sampled near its outer contour in the same frame, so it follows the
+// lighting and the person; the inner edges are where the colour leaves both. On a real
+// mouth the colour is less sure (franck's teeth are near his lower lip's colour, and the dark
+// line between closed lips is not lip either), so dlib's points move into the mouth only
+// over clear lip, and a closed mouth's contact line is left alone.
 #include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 #include <span>
+#include <stdexcept>
 #include <vector>
 
 #include "feri/track.h"
@@ -46,6 +50,7 @@ cv::Vec3f sample(const cv::Mat& img, float x, float y) {
 }  // namespace
 
 LipColour lip_colour(const cv::Mat& ycc, std::span<const cv::Point2f> lm, bool lower) {
+  if (lm.size() != size_t(render::kNumLandmarks)) throw std::invalid_argument("lip_colour: expected 68 landmarks");
   // Samples 20-40% of the way from each outer lip point in kColumns to its inner one, on
   // those columns and halfway between them: the inner guesses may be off by a few pixels,
   // so the samples stay near the outer points, and the median and its absolute deviation

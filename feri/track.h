@@ -105,6 +105,7 @@ struct LipColour {
   cv::Vec3f mean, sigma;
   float distance(const cv::Vec3f& ycc) const;  // RMS over the channels, in spreads
 };
+// Throws std::invalid_argument unless there are 68 landmarks.
 LipColour lip_colour(const cv::Mat& ycc, std::span<const cv::Point2f> landmarks, bool lower);
 // One column at x: from the outer upper lip point's height down to the outer lower one's,
 // with the current guesses of the inner points between. An inner edge is where the colour
