@@ -90,7 +90,7 @@ float LipColour::distance(const cv::Vec3f& c) const {
 }
 
 InnerLipEdges inner_lip_edges(const cv::Mat& ycc, const LipColour& upper, const LipColour& lower, float x, float outer_up,
-                              float inner_up, float inner_low, float outer_low, float min_opening) {
+                              float inner_up, float inner_low, float outer_low) {
   InnerLipEdges e;
   if (!(outer_low - outer_up > 4 * kStep)) return e;
   // Along the column, from 30% of the way into the upper lip (where its colour was sampled)
@@ -105,11 +105,8 @@ InnerLipEdges inner_lip_edges(const cv::Mat& ycc, const LipColour& upper, const 
   int a = 0, b = n - 1;
   while (a < n && d[size_t(a)] <= kThreshold) ++a;
   while (b >= 0 && d[size_t(b)] <= kThreshold) --b;
-  // Lip all the way (closed), or not lip where the lip was sampled (the landmarks are off),
-  // or only the dark line between closed lips (franck's is 1-2 px: read as an opening, it
-  // moved his closed upper inner lip up by as much, and the auto neutral frame went from a
-  // closed mouth to a faint smile).
-  if (a >= n || a == 0 || b == n - 1 || float(b - a) * kStep < min_opening) return e;
+  // Lip all the way (closed), or not lip where the lip was sampled (the landmarks are off).
+  if (a >= n || a == 0 || b == n - 1) return e;
   // Sub-sample crossing of the threshold between sample i (lip) and j (not lip).
   auto crossing = [&](int i, int j) {
     const float di = d[size_t(i)], dj = d[size_t(j)];
@@ -151,14 +148,19 @@ void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& lm) {
     cv::Point2f& low = lm[size_t(c[2])];
     const float x = 0.5f * (up.x + low.x) - o.x;
     const InnerLipEdges e = inner_lip_edges(ycc, upper, lower, x, lm[size_t(c[0])].y - o.y, up.y - o.y, low.y - o.y,
-                                            lm[size_t(c[3])].y - o.y, min_opening);
+                                            lm[size_t(c[3])].y - o.y);
     // Into the mouth only over clear lip. Where dlib errs on the renderer's mouth, it puts
     // an inner point on the teeth bands or short of them in the lip; but the colour may
     // take a real mouth's teeth for lip (franck's lower lip and teeth differ by 2.5
     // spreads: there the colour's edges lie inside dlib's, which are right).
+    // The dark line between closed lips is no opening either (franck's is 1-3 px: read as
+    // one, it moved his closed upper inner lip up by as much, and the auto neutral frame
+    // went from a closed mouth to a faint smile): the points move from openings of
+    // min_opening on, fully from twice that, so a mouth at the threshold does not jitter.
     if (e.open) {
-      if (e.upper + o.y < up.y || e.upper_doubt < kThreshold / 2) up.y = e.upper + o.y;
-      if (e.lower + o.y > low.y || e.lower_doubt < kThreshold / 2) low.y = e.lower + o.y;
+      const float w = std::clamp((e.lower - e.upper - min_opening) / min_opening, 0.f, 1.f);
+      if (e.upper + o.y < up.y || e.upper_doubt < kThreshold / 2) up.y += (e.upper + o.y - up.y) * w;
+      if (e.lower + o.y > low.y || e.lower_doubt < kThreshold / 2) low.y += (e.lower + o.y - low.y) * w;
     }
   }
 }

@@ -109,14 +109,14 @@ struct LipColour {
 LipColour lip_colour(const cv::Mat& ycc, std::span<const cv::Point2f> landmarks, bool lower);
 // One column at x: from the outer upper lip point's height down to the outer lower one's,
 // with the current guesses of the inner points between. An inner edge is where the colour
-// is more than 3 spreads from both lips' (teeth, the cavity), to a quarter of a pixel; not
-// open when the edges are less than min_opening pixels apart.
+// is more than 3 spreads from both lips' (teeth, the cavity), to a quarter of a pixel.
 InnerLipEdges inner_lip_edges(const cv::Mat& ycc, const LipColour& upper, const LipColour& lower, float x, float outer_up,
-                              float inner_up, float inner_low, float outer_low, float min_opening);
+                              float inner_up, float inner_low, float outer_low);
 // The inner lip middles and midpoints (61-63, 65-67) of 68 landmarks moved to the lips'
-// edges in `bgr` (their heights only) where the mouth is open by at least 0.05 inter-ocular
-// distances: out to an edge further out than the point, in to one further in only where
-// the colour between is clearly lip (within 1.5 spreads).
+// edges in `bgr` (their heights only) where the mouth is open: out to an edge further out
+// than the point, in to one further in only where the colour between is clearly lip
+// (within 1.5 spreads); not at all where the edges are less than 0.05 inter-ocular
+// distances apart (the line where closed lips meet), fully from 0.1 on.
 void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& landmarks);
 
 // ---------------------------------------------------------------------------------------

@@ -936,17 +936,17 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
   //    only, wrinkle-region SSIM 0.7127 -> 0.7028, PSNR 21.89 -> 21.46 dB), so it keeps
   //    the 15 px window.
   const Bar bars[] = {{3, 30, 0.75},          // open_jaw: 17.0, r 0.993, slope 0.98
-                      {4, 85, 0.4, 0.8},      // lower_t_midlip: 54.4, r 0.848, 0.48
+                      {4, 85, 0.4, 0.8},      // lower_t_midlip: 55.7, r 0.844, 0.47
                       {51, 50, 0.6},          // lower_t_midlip_o: 31.9, r 0.964, 0.67
-                      {5, 90, 0.45, 0.8},     // raise_b_midlip: 53.6, r 0.882, 0.58
+                      {5, 90, 0.45, 0.8},     // raise_b_midlip: 55.3, r 0.876, 0.56
                       {52, 110, 0.45, 0.7},   // raise_b_midlip_o: 66.9, r 0.783, 0.54
-                      {8, 65, 0.45, 0.75},    // lower_t_lip_lm: 36.8, r 0.821, 0.63
+                      {8, 65, 0.45, 0.75},    // lower_t_lip_lm: 38.1, r 0.810, 0.60
                       {55, 60, 0.6, 0.8},     // lower_t_lip_lm_o: 30.8, r 0.898, 0.72
-                      {9, 100, 0.3, 0.6},     // lower_t_lip_rm: 57.4, r 0.669, 0.40
+                      {9, 100, 0.3, 0.6},     // lower_t_lip_rm: 60.3, r 0.645, 0.38
                       {56, 50, 0.5},          // lower_t_lip_rm_o: 27.6, r 0.981, 0.62
-                      {10, 110, 0.35, 0.6},   // raise_b_lip_lm: 62.3, r 0.685, 0.50
+                      {10, 110, 0.35, 0.6},   // raise_b_lip_lm: 61.7, r 0.690, 0.50
                       {57, 35, 0.75},         // raise_b_lip_lm_o: 20.2, r 0.993, 0.80
-                      {11, 80, 0.55, 0.75},   // raise_b_lip_rm: 43.4, r 0.842, 0.74
+                      {11, 80, 0.55, 0.75},   // raise_b_lip_rm: 43.8, r 0.836, 0.72
                       {58, 30, 0.75},         // raise_b_lip_rm_o: 18.4, r 0.986, 0.85
                       {15, 55, 0.75, 0.7},    // shift_jaw: 33.7, r 0.826, 0.85
                       {21, 140, 0.35, 0.45},  // close_b_l_eyelid: 87.3, r 0.563, 0.47
