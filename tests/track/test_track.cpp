@@ -814,8 +814,8 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
   // Measured but not checked (an early version of this file): inner lip middles 4/5 at 150
   // MNS units r 0.74 / 0.31, slope 0.27 / 0.10 (dlib finds the lower lip at the top of the
   // renderer's lower-teeth band, which grows with the opening; with the lips closed both
-  // FAPs barely change the picture). The second loop checks them, with the lower inner lip
-  // moved out to its colour edge. Measured since the smoothing stopped
+  // FAPs barely change the picture). The second loop checks them, with the inner lips
+  // moved to their colour edges. Measured since the smoothing stopped
   // lagging (and the pose left the nose out): r 0.966-1.000, RMS 18-42 units on the lips and
   // brows, open_jaw 24, eyelids 94-97, yaw 1143, roll 310; slopes unchanged. The bars stay as
   // they were set; the second loop covers the other observable FAPs.
@@ -916,8 +916,9 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
   //    bands), with the lips closed or pressed past each other they do not change the
   //    picture, and the flow breaks over the opening cavity. They are moved to the lips'
   //    colour edges (feri::refine_inner_lips; without it 4: 0.74, 5: 0.86, 8: 0.79, 9:
-  //    0.61, 10: 0.19, 11: 0.62, RMS 43-90); what remains is mostly the closed and pressed
-  //    frames. The renderer's own landmark vertices read them at r >= 0.985
+  //    0.61, 10: 0.19, 11: 0.62, RMS 43-90). Compared only on the frames where their column
+  //    of the mouth is open they read r 0.72-0.89, so the closed and pressed frames are
+  //    not all that remains. The renderer's own landmark vertices read them at r >= 0.985
   //    (ClosedLoop.RendererLandmarksEncodeBack), so they are in the geometry and stay in
   //    the output; the outer points moving with them read r 0.96-0.99 (51, 56-58).
   //  - The outer lower lip middle and upper left midpoint (52, 55): their landmarks (57, 53)
