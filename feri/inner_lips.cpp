@@ -142,7 +142,7 @@ void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& lm) {
   std::vector<cv::Point2f> local(lm.size());
   for (size_t i = 0; i < lm.size(); ++i) local[i] = lm[i] - o;
   const LipColour upper = lip_colour(ycc, local, false), lower = lip_colour(ycc, local, true);
-  const float min_opening = float(kMinOpening * inter_ocular(lm));
+  const float min_opening = std::max(1.f, float(kMinOpening * inter_ocular(lm)));  // pixels
   for (const auto& c : kColumns) {
     cv::Point2f& up = lm[size_t(c[1])];
     cv::Point2f& low = lm[size_t(c[2])];
