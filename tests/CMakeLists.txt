@@ -16,16 +16,20 @@ set(FERI_TEST_DEFINES
   FERI_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples"
   FERI_SPEC_DIR="${PROJECT_SOURCE_DIR}/spec")
 
-# feri_test(<name> SOURCES ... LIBS ...): one gtest executable, its tests registered in ctest.
+# feri_test(<name> SOURCES ... LIBS ... [TIMEOUT seconds]): one gtest executable, its tests
+# registered in ctest, each allowed TIMEOUT seconds (default 600).
 # FERI_BIN names the built feri command (built by the same `ninja` run; no target dependency,
 # so a library test builds without the whole command).
 function(feri_test name)
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(T "" "TIMEOUT" "SOURCES;LIBS" ${ARGN})
+  if(NOT T_TIMEOUT)
+    set(T_TIMEOUT 600)
+  endif()
   add_executable(${name} ${T_SOURCES})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE ${FERI_TEST_DEFINES} FERI_BIN="$<TARGET_FILE:feri>")
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest_main feri_warnings)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${T_TIMEOUT})
 endfunction()
 
 file(GLOB test_dirs LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*)
