@@ -80,7 +80,12 @@ std::string format_rate(Rational r) {
     std::string frac = std::to_string(int64_t(scaled % pow10));
     frac.insert(0, size_t(k) - frac.size(), '0');
     while (!frac.empty() && frac.back() == '0') frac.pop_back();
-    return frac.empty() ? whole : whole + "." + frac;
+    // Four decimals at least where fewer read back as an NTSC rate: 2997/100 ("29.9700" in
+    // a file) written "29.97" would be read as 30000/1001.
+    std::string dec = frac.empty() ? whole : whole + "." + frac;
+    if (parse_rate(dec) == r) return dec;
+    frac.append(4 - std::min<size_t>(4, frac.size()), '0');
+    return whole + "." + frac;
   }
   return std::to_string(r.num) + "/" + std::to_string(r.den);  // no exact decimal: parse_rate reads this form
 }

@@ -49,6 +49,7 @@ TEST(Rate, FormatRate) {
   EXPECT_EQ(fap::format_rate({120000, 1001}), "119.88");
   EXPECT_EQ(fap::format_rate({25, 2}), "12.5");
   EXPECT_EQ(fap::format_rate({1, 8}), "0.125");
+  EXPECT_EQ(fap::format_rate({2997, 100}), "29.9700");  // "29.97" is read as 30000/1001
 }
 
 TEST(Rate, FormatRateRoundTrips) {
@@ -63,7 +64,7 @@ TEST(Rate, FormatRateRoundTrips) {
 // Found by fuzz_fap_reader (tests/fuzz/crashes): what parse_rate accepts, format_rate must
 // write back exactly, or the canonical writer changes the stream's rate.
 TEST(Rate, EveryAcceptedRateRoundTrips) {
-  for (const char* s : {"2.5255211324", "123456789.5", "1.000000001", "999999999"}) {
+  for (const char* s : {"2.5255211324", "123456789.5", "1.000000001", "999999999", "29.9700", "23.9760"}) {
     fap::Rational r;
     try {
       r = fap::parse_rate(s);
