@@ -2,7 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <opencv2/imgproc.hpp>
+#include <utility>
+
+#include "render/similarity.h"
 
 namespace feri::render {
 namespace {
@@ -21,16 +25,17 @@ cv::Vec3b sample(const cv::Mat& img, float x, float y) {
   return o;
 }
 
-// The union of triangles (at `pts`) as a mask over `box`; false when the box is empty.
+// The union of triangles (at `pts`) as a mask over `box`, `scale` mask pixels to a pixel
+// each way; false when the box is empty.
 bool triangle_mask(const std::vector<int>& tris, const Mesh& mesh, const std::vector<cv::Point2f>& pts, cv::Size size,
-                   cv::Rect& box, cv::Mat& mask) {
+                   cv::Rect& box, cv::Mat& mask, int scale = 1) {
   std::vector<cv::Point2f> corners;
   for (int t : tris)
     for (int v : mesh.triangles[size_t(t)].v) corners.push_back(pts[size_t(v)]);
   if (corners.empty()) return false;
   box = cv::boundingRect(corners) & cv::Rect(0, 0, size.width, size.height);
   if (box.area() == 0) return false;
-  mask = cv::Mat::zeros(box.size(), CV_8U);
+  mask = cv::Mat::zeros(box.size() * scale, CV_8U);
   constexpr int kShift = 4;  // sub-pixel vertices
   for (int t : tris) {
     const auto& v = mesh.triangles[size_t(t)].v;
@@ -40,7 +45,9 @@ bool triangle_mask(const std::vector<int>& tris, const Mesh& mesh, const std::ve
     if (e1.cross(e2) < 1.0f) continue;
     cv::Point p[3];
     for (int k = 0; k < 3; ++k) {
+      // Pixel centres at integers: mask pixel (i, j) covers [i - 0.5, i + 0.5) / scale.
       cv::Point2f q = pts[size_t(mesh.triangles[size_t(t)].v[size_t(k)])] - cv::Point2f(float(box.x), float(box.y));
+      q = (q + cv::Point2f(0.5f, 0.5f)) * float(scale) - cv::Point2f(0.5f, 0.5f);
       p[k] = cv::Point(int(std::lround(q.x * (1 << kShift))), int(std::lround(q.y * (1 << kShift))));
     }
     cv::fillConvexPoly(mask, p, 3, cv::Scalar(255), cv::LINE_8, kShift);
@@ -71,6 +78,21 @@ void soft_edge(const cv::Mat& mask, cv::Mat& alpha) {
     uchar* o = alpha.ptr<uchar>(y);
     for (int x = 0; x < w; ++x) o[x] = cv::saturate_cast<uchar>(k0 * a[x] + k1 * b[x] + k0 * c[x]);
   }
+}
+
+// The mean of each k x k block of an 8-bit mask: a supersampled mask's coverage per pixel.
+cv::Mat coverage(const cv::Mat& fine, int k) {
+  cv::Mat c(fine.rows / k, fine.cols / k, CV_8U);
+  for (int y = 0; y < c.rows; ++y)
+    for (int x = 0; x < c.cols; ++x) {
+      int sum = 0;
+      for (int j = 0; j < k; ++j) {
+        const uchar* m = fine.ptr<uchar>(y * k + j) + x * k;
+        for (int i = 0; i < k; ++i) sum += m[i];
+      }
+      c.at<uchar>(y, x) = uchar(sum / (k * k));
+    }
+  return c;
 }
 
 // The first row and the height of a mask's union in each column (height 0: empty column).
@@ -148,6 +170,51 @@ Compositor::Compositor(const FaceModel& face, const cv::Mat& photo, int threads)
   }
   int l = mesh_.find_feature("8.3"), r = mesh_.find_feature("8.4");
   if (l >= 0 && r >= 0) mouth_width_ = std::max(1.f, float(cv::norm(rest_[size_t(l)] - rest_[size_t(r)])));
+  // Where the lips meet at rest: the inner corners and the midpoints of the inner lips'
+  // upper and lower points (2.2/2.3 the middle, 2.6/2.8 and 2.7/2.9 the sides).
+  MouthInterior& in = interior_;
+  for (const char* c : {"2.4", "2.5"})
+    if (int v = mesh_.find_feature(c); v >= 0) in.line.push_back(rest_[size_t(v)]);
+  for (const auto& [up, low] : {std::pair{"2.2", "2.3"}, {"2.6", "2.8"}, {"2.7", "2.9"}}) {
+    const int a = mesh_.find_feature(up), b = mesh_.find_feature(low);
+    if (a >= 0 && b >= 0) in.line.push_back((rest_[size_t(a)] + rest_[size_t(b)]) * 0.5f);
+  }
+  std::sort(in.line.begin(), in.line.end(), [](cv::Point2f a, cv::Point2f b) { return a.x < b.x; });
+  for (const Eye& e : eyes_)
+    for (int v : {e.corner_a, e.corner_b})
+      if (v >= 0) in.head.push_back(v);
+  in.chin = mesh_.find_feature("2.1");
+  in.centre = l >= 0 && r >= 0 ? (rest_[size_t(l)] + rest_[size_t(r)]) * 0.5f
+                               : (in.line.empty() ? cv::Point2f() : (in.line.front() + in.line.back()) * 0.5f);
+  // Teeth off-white under the photo's light: its face's bright skin (the 90th percentile of
+  // the grey levels between the eyes and the chin) against a well-lit face's 200. (Not the
+  // sclera: behind glasses or in a narrow eye, the eye opening's colour is mostly skin.)
+  float level = 1;
+  if (!in.head.empty() && in.chin >= 0) {
+    std::vector<cv::Point2f> face_pts;
+    for (int v : in.head) face_pts.push_back(rest_[size_t(v)]);
+    face_pts.push_back(rest_[size_t(in.chin)]);
+    const cv::Rect face_box = cv::boundingRect(face_pts) & cv::Rect(0, 0, photo_.cols, photo_.rows);
+    if (face_box.area() > 0) {
+      cv::Mat grey;
+      cv::cvtColor(photo_(face_box), grey, cv::COLOR_BGR2GRAY);
+      std::vector<uchar> g(grey.begin<uchar>(), grey.end<uchar>());
+      std::nth_element(g.begin(), g.begin() + long(g.size() * 9 / 10), g.end());
+      level = std::clamp(float(g[g.size() * 9 / 10]) / 200.f, 0.4f, 1.1f);
+    }
+  }
+  in.enamel = cv::Vec3f(188, 208, 222) * level;
+}
+
+float Compositor::MouthInterior::line_y(float x) const {
+  if (line.empty()) return 0;
+  if (x <= line.front().x) return line.front().y;
+  for (size_t i = 1; i < line.size(); ++i)
+    if (x <= line[i].x) {
+      const float t = (x - line[i - 1].x) / std::max(1e-3f, line[i].x - line[i - 1].x);
+      return line[i - 1].y + t * (line[i].y - line[i - 1].y);
+    }
+  return line.back().y;
 }
 
 void Compositor::add_source_layer(SourceLayer layer) {
@@ -199,43 +266,115 @@ void Compositor::composite_eye(const Eye& e, const std::vector<cv::Point2f>& def
   }
 }
 
+namespace {
+
+// The mouth's inside, in the rest frame, in mouth widths W (the outer corners' distance at
+// rest; about 50 mm on an adult). The upper teeth hang from the head, their edges kUpperShow
+// below the line where the lips meet at rest (a relaxed mouth shows 1-3 mm of them when
+// it parts); the lower teeth ride on the jaw, kJawToTeeth of the chin's motion (the
+// incisors are nearer the jaw's hinge than the chin is), their edges just behind the upper
+// ones when the jaw is closed. The upper edges curve up towards the corners (the smile
+// line) and the lower ones down, so the teeth further round the arch show less.
+constexpr float kUpperShow = 0.06f, kUpperLength = 0.22f, kLowerEdge = 0.01f, kLowerLength = 0.18f;
+constexpr float kJawToTeeth = 0.85f, kSmileLine = 0.05f;
+// The teeth's apparent edges from the middle outwards, |x| / W: the incisors, the canines
+// and the premolars, narrower round the arch; beyond them the molars, in the dark.
+constexpr float kToothEdges[] = {0, 0.115f, 0.205f, 0.275f, 0.33f, 0.375f, 0.415f, 0.45f, 0.485f};
+constexpr int kNumTeeth = int(std::size(kToothEdges)) - 1;
+
+struct Tooth {
+  int id = 0;         // 1.. from the middle, negative on the image's left; 0: none
+  float across = 0;   // 0..1 from the tooth's inner edge to its outer
+  float gap = 0;      // distance to the nearest gap between teeth, in W
+};
+Tooth tooth_at(float x) {  // x from the mouth's middle, in W
+  const float a = std::fabs(x);
+  for (int i = 0; i < kNumTeeth; ++i)
+    if (a < kToothEdges[i + 1]) {
+      const float lo = kToothEdges[i], hi = kToothEdges[i + 1];
+      return {x < 0 ? -(i + 1) : i + 1, (a - lo) / (hi - lo), std::min(a - lo, hi - a)};
+    }
+  return {};
+}
+
+float clamp01(float v) { return std::clamp(v, 0.f, 1.f); }
+
+}  // namespace
+
 void Compositor::composite_mouth(const std::vector<cv::Point2f>& deformed, cv::Mat& out) const {
   if (mouth_tris_.empty()) return;
   cv::Rect box;
   cv::Mat mask;
   if (!triangle_mask(mouth_tris_, mesh_, deformed, out.size(), box, mask)) return;
   const MouthColumns cols = columns_of(mask);
-  // Soft edge: a small blur of the mask is the alpha.
-  cv::Mat alpha;
-  soft_edge(mask, alpha);
-  const float upper_max = mouth_width_ * 0.10f, lower_max = mouth_width_ * 0.06f;
-  const float cx = box.width * 0.5f;
+  // The alpha: the opening's coverage of each pixel (4 x 4 samples), softened a little.
+  constexpr int kSamples = 4;
+  cv::Rect fine_box;
+  cv::Mat fine, alpha;
+  triangle_mask(mouth_tris_, mesh_, deformed, out.size(), fine_box, fine, kSamples);
+  soft_edge(coverage(fine, kSamples), alpha);
+  const MouthInterior& in = interior_;
+  const float W = mouth_width_;
+  // The head's motion (the eye corners, rest to frame) and the jaw's within it.
+  std::vector<cv::Point2f> rest_head, now_head;
+  for (int v : in.head) rest_head.push_back(rest_[size_t(v)]), now_head.push_back(deformed[size_t(v)]);
+  const Similarity to_rest = rest_head.size() >= 2 ? fit_similarity(now_head, rest_head) : Similarity{};
+  const cv::Point2f jaw = in.chin >= 0 ? (to_rest(deformed[size_t(in.chin)]) - rest_[size_t(in.chin)]) * kJawToTeeth
+                                       : cv::Point2f();
   for (int x = 0; x < box.width; ++x) {
     const int top = cols.top[size_t(x)], bottom = top + int(cols.height[size_t(x)]) - 1;
     const float h = cols.height[size_t(x)];
     if (h < 2) continue;  // lips barely apart: no cavity to show
-    // Only the opening beyond the photo's own shows the cavity, column by column (the
+    // Only the opening beyond the photo's own shows the inside, column by column (the
     // column at the same place between the mouth's ends at rest), so a photo with parted
     // lips renders unchanged at rest and a mouth opened at one side shows it there.
     const float opened = h - rest_mouth_.at((float(x) + 0.5f) / float(box.width));
-    const float fade = std::min(1.f, (h - 1.f) / 3.f) * std::clamp((opened - 1.f) / 4.f, 0.f, 1.f);
+    const float fade = std::min(1.f, (h - 1.f) / 3.f) * clamp01((opened - 1.f) / 4.f);
     if (fade <= 0) continue;
-    const float upper = std::min(h * 0.35f, upper_max), lower = std::min(h * 0.2f, lower_max);
-    // Teeth darken towards the corners, the cavity towards its middle.
-    const float side = 1.f - 0.45f * std::min(1.f, std::fabs(x - cx) / std::max(1.f, cx));
+    // Less light reaches into a narrow opening.
+    const float light = 0.6f + 0.4f * clamp01(h / (0.15f * W));
     for (int y = std::max(0, top - 1); y <= std::min(box.height - 1, bottom + 1); ++y) {
       const float a = alpha.at<uchar>(y, x) / 255.f * fade;
       if (a <= 0) continue;
-      const float dy = float(y - top);
+      const cv::Point2f p = to_rest(cv::Point2f(float(x + box.x), float(y + box.y)));  // the head's frame
+      const cv::Point2f q = p - jaw;                                                      // the jaw's frame
+      // The lips' shadow: darker next to the upper and lower lips' edges.
+      const float from_lips = float(std::min(y - top, bottom - y)) / (0.03f * W);
+      const float shadow = 0.65f + 0.35f * clamp01(from_lips);
+      const float su = (p.x - in.centre.x) / W, sl = (q.x - in.centre.x) / W;
+      const float up_edge = in.line_y(p.x) + (kUpperShow - kSmileLine * 4 * su * su) * W;
+      const float low_edge = in.line_y(q.x) + (kLowerEdge + kSmileLine * 2 * sl * sl) * W;
       cv::Vec3f c;
-      if (dy < upper) {
-        c = cv::Vec3f(200, 212, 220) * side;
-      } else if (float(bottom - y) < lower) {
-        c = cv::Vec3f(180, 192, 200) * side;
+      auto enamel = [&](const Tooth& t, float along) {
+        // Darker round the arch, in the gaps and away from the edge (towards the gum);
+        // each tooth a shade of its own.
+        const float around = 1.f - 0.6f * std::pow(clamp01(std::fabs(float(std::abs(t.id) - 1) / (kNumTeeth - 1))), 1.2f);
+        const float gap = 0.55f + 0.45f * clamp01(t.gap * W / 0.9f);
+        const float own = 1.f + 0.035f * float(((t.id * 7919) % 5 + 5) % 5 - 2) / 2.f;
+        return in.enamel * (around * gap * own * (0.85f + 0.15f * clamp01(along)));
+      };
+      const Tooth tu = tooth_at(su), tl = tooth_at(sl);
+      // Incisal edges rounded at each tooth's corners.
+      const float round_u = tu.id ? 0.015f * W * std::pow(2 * tu.across - 1, 4.f) : 0.f;
+      const float round_l = tl.id ? 0.012f * W * std::pow(2 * tl.across - 1, 4.f) : 0.f;
+      if (tu.id && p.y <= up_edge - round_u && p.y >= up_edge - kUpperLength * W) {
+        c = enamel(tu, (p.y - (up_edge - kUpperLength * W)) / (kUpperLength * W));
+      } else if (tu.id && p.y < up_edge - kUpperLength * W) {
+        c = cv::Vec3f(95, 100, 175);  // the upper gum
+      } else if (tl.id && q.y >= low_edge + round_l && q.y <= low_edge + kLowerLength * W) {
+        c = enamel(tl, 1.f - (q.y - low_edge) / (kLowerLength * W));
+      } else if (tl.id && q.y > low_edge + kLowerLength * W) {
+        c = cv::Vec3f(95, 100, 175);  // the lower gum
+      } else if (q.y >= low_edge - (0.025f - 0.12f * sl * sl) * W) {
+        // The tongue behind the lower teeth: its front lit, its back in the dark.
+        const float depth = clamp01((q.y - low_edge) / (0.08f * W) + 0.5f);
+        c = cv::Vec3f(70, 72, 150) * (0.45f + 0.4f * depth) * (1.f - 0.5f * clamp01(std::fabs(sl) * 2));
       } else {
-        float mid = 1.f - std::fabs((dy - h * 0.5f) / std::max(1.f, h * 0.5f));
-        c = cv::Vec3f(40, 32, 80) * (1.f - 0.6f * mid) * side;
+        // The cavity: darkest at the back, in the middle of the opening.
+        const float mid = 1.f - std::fabs((float(y - top) - h * 0.5f) / std::max(1.f, h * 0.5f));
+        c = cv::Vec3f(34, 28, 64) * (1.f - 0.5f * mid) * (1.f - 0.4f * clamp01(std::fabs(su) * 2));
       }
+      c *= light * shadow;
       cv::Vec3b& o = out.at<cv::Vec3b>(y + box.y, x + box.x);
       for (int k = 0; k < 3; ++k) o[k] = cv::saturate_cast<uchar>(o[k] * (1 - a) + c[k] * a);
     }

@@ -4,8 +4,10 @@
 //  2. Eyes: inside each deformed eye opening, the photo's own eye (sclera and iris) moved
 //     rigidly with the eye corners, never stretched, so lids close over it; the iris turns
 //     with FAPs 23-26 and the place it leaves shows sclera.
-//  3. Mouth: where the lips part, column by column, a shaded cavity with upper and lower
-//     teeth bands, so an open mouth never shows stretched lip skin.
+//  3. Mouth: where the lips part, column by column, the mouth's inside (render/composite.cpp:
+//     MouthInterior), so an open mouth never shows stretched lip skin: upper teeth fixed to
+//     the head and lower teeth moving with the jaw, each tooth shaded, in front of the
+//     tongue and the dark cavity.
 //  4. Layers multiply in last, through the hook.
 // Source layers (the wrinkle model in `feri render`) instead change the photo before the
 // warp: what they write is carried with the skin like the photo's own texture, and costs
@@ -57,6 +59,16 @@ class Compositor {
   };
   void composite_eye(const Eye& e, const std::vector<cv::Point2f>& deformed, const fap::Frame& f, cv::Mat& out) const;
   void composite_mouth(const std::vector<cv::Point2f>& deformed, cv::Mat& out) const;
+  // The mouth's inside in the rest (photo) frame: the line where the lips meet at rest,
+  // which the teeth are placed by, and what moves them.
+  struct MouthInterior {
+    std::vector<cv::Point2f> line;  // the inner lips' midpoints at rest, left to right
+    std::vector<int> head;          // vertices moved by the head only (the eye corners)
+    int chin = -1;                  // 2.1: the jaw's motion
+    cv::Point2f centre;             // the mouth corners' midpoint at rest
+    cv::Vec3f enamel;               // the lit teeth's colour, from the photo's sclera
+    float line_y(float x) const;    // the line's height at x (held beyond its ends)
+  };
 
   const cv::Mat& photo_;
   const Mesh& mesh_;
@@ -67,6 +79,7 @@ class Compositor {
   Eye eyes_[2];
   float mouth_width_ = 1;
   MouthColumns rest_mouth_;  // the photo's own mouth opening
+  MouthInterior interior_;
   std::vector<Layer> layers_;
   std::vector<SourceLayer> source_layers_;
   cv::Mat source_;  // the photo as the source layers leave it (empty without them)

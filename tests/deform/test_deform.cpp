@@ -159,10 +159,11 @@ TEST(Composite, OpenMouthShowsTheCavityNotSkin) {
   EXPECT_LT(got[2] + 30, skin[2]);
 }
 
-// The cavity follows each column's own opening: a mouth opened only at one side (the lower
-// lip's right midpoint pulled down, the middle closed) shows it there. (The cavity once
-// faded with the middle's opening, so this showed the photo's stretched lip line.)
-TEST(Composite, MouthOpenAtOneSideShowsTheCavityThere) {
+// The mouth's inside follows each column's own opening: a mouth opened only at one side
+// (the lower lip's right midpoint pulled down, the middle closed) shows it there. (The
+// cavity once faded with the middle's opening, so this showed the photo's stretched lip
+// line.) There the upper teeth show, as they do under a lip pulled down.
+TEST(Composite, MouthOpenAtOneSideShowsTheInsideThere) {
   Compositor c(face(), photo());
   Deformer d(face());
   fap::Frame f = frame_with({{11, -300}, {58, -300}});
@@ -174,7 +175,76 @@ TEST(Composite, MouthOpenAtOneSideShowsTheCavityThere) {
   c.render(pts, f, out);
   cv::Point mid((top + bottom) * 0.5f);
   cv::Vec3b got = out.at<cv::Vec3b>(mid), was = photo().at<cv::Vec3b>(mid);
-  EXPECT_LT(got[0] + got[1] + got[2], 250) << "cavity " << got << " photo " << was;
+  // Not the lip's red (in the photo red leads green there by about 100 levels).
+  ASSERT_GT(was[2] - was[1], 60) << "photo " << was;
+  EXPECT_LT(got[2] - got[1], 40) << "inside " << got << " photo " << was;
+}
+
+// The upper teeth hang from the head and the lower ones ride on the jaw: a jaw opened wide
+// shows both rows, bright (teeth, not skin or the cavity), each near its own lip, with the
+// dark cavity between them; between neighbouring teeth the picture darkens (the gaps).
+TEST(Composite, WideOpenJawShowsBothRowsOfTeethAndTheCavity) {
+  Compositor c(face(), photo());
+  Deformer d(face());
+  fap::Frame f = frame_with({{3, 700}});
+  auto pts = d.deform(f);
+  cv::Mat out;
+  c.render(pts, f, out);
+  const cv::Point2f top = pts[size_t(vertex("2.2"))], bottom = pts[size_t(vertex("2.3"))];
+  const float h = bottom.y - top.y;
+  ASSERT_GT(h, 12.f);
+  // Per row of the middle column, from the upper inner lip to the lower: grey level and
+  // how far red leads blue (skin and lips lead by 80 or more).
+  cv::Mat grey;
+  cv::cvtColor(out, grey, cv::COLOR_BGR2GRAY);
+  auto brightest = [&](float from, float to) {
+    int best = 0;
+    for (int y = int(top.y + from * h); y <= int(top.y + to * h); ++y) best = std::max(best, int(grey.at<uchar>(y, int(top.x))));
+    return best;
+  };
+  const int upper = brightest(0.05f, 0.4f), middle = brightest(0.45f, 0.55f), lower = brightest(0.6f, 0.95f);
+  EXPECT_GT(upper, 120) << "upper teeth";
+  EXPECT_GT(lower, 120) << "lower teeth";
+  EXPECT_LT(middle, 60) << "cavity";
+  const cv::Vec3b tooth = out.at<cv::Vec3b>(cv::Point(int(top.x), int(top.y + 0.15f * h)));
+  EXPECT_LT(tooth[2] - tooth[0], 50) << "upper teeth " << tooth;
+  // Along the row of the upper teeth, the gaps: a pixel darker than the teeth either side.
+  const int y = int(top.y + 0.15f * h);
+  int dips = 0;
+  for (int x = int(top.x) - 12; x <= int(top.x) + 12; ++x) {
+    int left = 0, right = 0;
+    for (int k = 1; k <= 4; ++k) left = std::max(left, int(grey.at<uchar>(y, x - k))), right = std::max(right, int(grey.at<uchar>(y, x + k)));
+    dips += int(grey.at<uchar>(y, x)) + 12 < std::min(left, right);
+  }
+  EXPECT_GT(dips, 0) << "no gaps between the teeth";
+}
+
+// Opening the jaw further moves the lower teeth down with it (about 0.85 of the chin's
+// motion) and leaves the upper teeth where they are: their edges, found from the middle of
+// the cavity as the first bright rows above and below it.
+TEST(Composite, UpperTeethStayWithTheHeadLowerTeethMoveWithTheJaw) {
+  Compositor c(face(), photo());
+  Deformer d(face());
+  auto edges = [&](double jaw, float& upper, float& lower, float& chin) {
+    fap::Frame f = frame_with({{3, jaw}});
+    auto pts = d.deform(f);
+    cv::Mat out, grey;
+    c.render(pts, f, out);
+    cv::cvtColor(out, grey, cv::COLOR_BGR2GRAY);
+    const cv::Point2f top = pts[size_t(vertex("2.2"))], bottom = pts[size_t(vertex("2.3"))];
+    const int x = int(std::lround(top.x)), mid = int((top.y + bottom.y) / 2);
+    ASSERT_LT(grey.at<uchar>(mid, x), 60);
+    int u = mid, l = mid;
+    while (u > top.y && grey.at<uchar>(u, x) < 100) --u;
+    while (l < bottom.y && grey.at<uchar>(l, x) < 100) ++l;
+    upper = float(u), lower = float(l), chin = pts[size_t(vertex("2.1"))].y;
+  };
+  float u1, l1, c1, u2, l2, c2;
+  edges(600, u1, l1, c1);
+  edges(900, u2, l2, c2);
+  ASSERT_GT(c2 - c1, 5.f);
+  EXPECT_NEAR(u2, u1, 1.f) << "the upper teeth moved";
+  EXPECT_NEAR(l2 - l1, 0.85f * (c2 - c1), 1.5f) << "the lower teeth did not follow the jaw";
 }
 
 // Lips pressed past each other (the upper inner lip lowered below the raised lower one, the
