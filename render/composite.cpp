@@ -80,6 +80,18 @@ void soft_edge(const cv::Mat& mask, cv::Mat& alpha) {
   }
 }
 
+// The photo's light on the face, 1 for a well-lit face: the 90th percentile of the grey
+// levels in `box` (between the eyes and the chin) against 200.
+float light_level(const cv::Mat& photo, cv::Rect box) {
+  box &= cv::Rect(0, 0, photo.cols, photo.rows);
+  if (box.area() == 0) return 1;
+  cv::Mat grey;
+  cv::cvtColor(photo(box), grey, cv::COLOR_BGR2GRAY);
+  std::vector<uchar> g(grey.begin<uchar>(), grey.end<uchar>());
+  std::nth_element(g.begin(), g.begin() + long(g.size() * 9 / 10), g.end());
+  return std::clamp(float(g[g.size() * 9 / 10]) / 200.f, 0.4f, 1.1f);
+}
+
 // The mean of each k x k block of an 8-bit mask: a supersampled mask's coverage per pixel.
 cv::Mat coverage(const cv::Mat& fine, int k) {
   cv::Mat c(fine.rows / k, fine.cols / k, CV_8U);
@@ -132,6 +144,12 @@ Compositor::Compositor(const FaceModel& face, const cv::Mat& photo, int threads)
     for (int e = 0; e < 2; ++e)
       if (mesh_.triangles[i].region == regions[e]) eyes_[e].triangles.push_back(int(i));
   }
+  {
+    std::vector<cv::Point2f> face_pts;
+    for (const char* fp : {"3.7", "3.8", "3.11", "3.12", "2.1"})
+      if (int v = mesh_.find_feature(fp); v >= 0) face_pts.push_back(rest_[size_t(v)]);
+    if (face_pts.size() >= 2) light_ = light_level(photo_, cv::boundingRect(face_pts));
+  }
   for (int e = 0; e < 2; ++e) {
     Eye& eye = eyes_[e];
     eye.corner_a = mesh_.find_feature(corners[e][0]);
@@ -140,27 +158,40 @@ Compositor::Compositor(const FaceModel& face, const cv::Mat& photo, int threads)
     eye.pitch_fap = e == 0 ? 25 : 26;
     auto it = face.feature_points.find(pupils[e]);
     if (it != face.feature_points.end()) eye.pupil = it->second;
-    eye.iris_radius = float(face.fapu.irisd * 1024.0 * 0.5);
     if (eye.corner_a >= 0 && eye.corner_b >= 0)
       eye.eyeball_radius = float(cv::norm(rest_[size_t(eye.corner_a)] - rest_[size_t(eye.corner_b)]) * 0.5);
-    // The sclera colour: the median of the eye opening outside the iris disc.
+    // The iris: about 12 mm across in an eye opening about 29 mm wide, so 0.21 of the eye's
+    // width in radius; at least half the lid opening (IRISD), which the lids often cover
+    // part of. (Half the lid opening alone left a crescent of the photo's own iris beside
+    // a turned one.)
+    eye.iris_radius = std::max(float(face.fapu.irisd * 1024.0 * 0.5), 0.42f * eye.eyeball_radius);
+    // The sclera's colour: the whitest eighth (by the least of the three channels: skin
+    // and lashes are dark in blue) of the eye opening outside the iris. (The upper quartile
+    // of each channel read the skin's colour in an eye behind glasses.)
     cv::Rect box;
     cv::Mat mask;
-    std::vector<uchar> ch[3];
+    std::vector<cv::Vec3b> px;
     if (triangle_mask(eye.triangles, mesh_, rest_, photo_.size(), box, mask))
       for (int y = 0; y < box.height; ++y)
         for (int x = 0; x < box.width; ++x) {
           cv::Point2f p(float(x + box.x), float(y + box.y));
           if (!mask.at<uchar>(y, x) || cv::norm(p - eye.pupil) < eye.iris_radius * 1.1) continue;
-          const cv::Vec3b& c = photo_.at<cv::Vec3b>(y + box.y, x + box.x);
-          for (int k = 0; k < 3; ++k) ch[k].push_back(c[k]);
+          px.push_back(photo_.at<cv::Vec3b>(y + box.y, x + box.x));
         }
-    eye.sclera = cv::Vec3b(215, 215, 225);
-    for (int k = 0; k < 3; ++k)
-      if (!ch[k].empty()) {
-        std::nth_element(ch[k].begin(), ch[k].begin() + long(ch[k].size() * 3 / 4), ch[k].end());
-        eye.sclera[k] = ch[k][ch[k].size() * 3 / 4];  // upper quartile: the sclera, not lashes
-      }
+    // A narrow or shadowed eye may show no sclera: then an off-white in the photo's light,
+    // shaded by the lids.
+    eye.sclera = cv::Vec3b(cv::Vec3f(198, 208, 224) * (0.7f * light_));
+    if (!px.empty()) {
+      auto whiteness = [](const cv::Vec3b& c) { return std::min({c[0], c[1], c[2]}); };
+      const size_t n = std::max<size_t>(1, px.size() / 8);
+      std::nth_element(px.begin(), px.begin() + long(n - 1), px.end(),
+                       [&](const cv::Vec3b& a, const cv::Vec3b& b) { return whiteness(a) > whiteness(b); });
+      cv::Vec3f sum(0, 0, 0);
+      for (size_t i = 0; i < n; ++i) sum += cv::Vec3f(px[i]);
+      const cv::Vec3f c = sum * (1.f / float(n));
+      const float lo = std::min({c[0], c[1], c[2]}), hi = std::max({c[0], c[1], c[2]});
+      if (hi - lo < 0.25f * hi && lo > 100.f * light_) eye.sclera = cv::Vec3b(c);  // white enough
+    }
   }
   // The photo's own mouth opening per column (its parted lips show the photo, not a cavity).
   {
@@ -186,24 +217,9 @@ Compositor::Compositor(const FaceModel& face, const cv::Mat& photo, int threads)
   in.chin = mesh_.find_feature("2.1");
   in.centre = l >= 0 && r >= 0 ? (rest_[size_t(l)] + rest_[size_t(r)]) * 0.5f
                                : (in.line.empty() ? cv::Point2f() : (in.line.front() + in.line.back()) * 0.5f);
-  // Teeth off-white under the photo's light: its face's bright skin (the 90th percentile of
-  // the grey levels between the eyes and the chin) against a well-lit face's 200. (Not the
-  // sclera: behind glasses or in a narrow eye, the eye opening's colour is mostly skin.)
-  float level = 1;
-  if (!in.head.empty() && in.chin >= 0) {
-    std::vector<cv::Point2f> face_pts;
-    for (int v : in.head) face_pts.push_back(rest_[size_t(v)]);
-    face_pts.push_back(rest_[size_t(in.chin)]);
-    const cv::Rect face_box = cv::boundingRect(face_pts) & cv::Rect(0, 0, photo_.cols, photo_.rows);
-    if (face_box.area() > 0) {
-      cv::Mat grey;
-      cv::cvtColor(photo_(face_box), grey, cv::COLOR_BGR2GRAY);
-      std::vector<uchar> g(grey.begin<uchar>(), grey.end<uchar>());
-      std::nth_element(g.begin(), g.begin() + long(g.size() * 9 / 10), g.end());
-      level = std::clamp(float(g[g.size() * 9 / 10]) / 200.f, 0.4f, 1.1f);
-    }
-  }
-  in.enamel = cv::Vec3f(188, 208, 222) * level;
+  // Teeth off-white under the photo's light (not the sclera's colour: many photos show
+  // none, see below).
+  in.enamel = cv::Vec3f(188, 208, 222) * light_;
 }
 
 float Compositor::MouthInterior::line_y(float x) const {
@@ -245,6 +261,10 @@ void Compositor::composite_eye(const Eye& e, const std::vector<cv::Point2f>& def
   cv::Mat mask;
   if (!triangle_mask(e.triangles, mesh_, deformed, out.size(), box, mask)) return;
   const float r2 = e.iris_radius * e.iris_radius;
+  // The lids shade the sclera: darker towards the opening's edge.
+  cv::Mat to_lid;
+  if (turned) cv::distanceTransform(mask, to_lid, cv::DIST_L2, 3);
+  const float shade_span = std::max(1.f, e.iris_radius * 0.6f);
   for (int y = 0; y < box.height; ++y) {
     const uchar* m = mask.ptr<uchar>(y);
     cv::Vec3b* o = out.ptr<cv::Vec3b>(y + box.y) + box.x;
@@ -258,8 +278,8 @@ void Compositor::composite_eye(const Eye& e, const std::vector<cv::Point2f>& def
       cv::Point2f dn = q - (e.pupil + shift), d0 = q - e.pupil;
       if (dn.dot(dn) < r2)
         o[x] = sample(photo_, q.x - shift.x, q.y - shift.y);  // the turned iris
-      else if (d0.dot(d0) < r2)
-        o[x] = e.sclera;  // where the iris was
+      else if (d0.dot(d0) < r2)  // where the iris was
+        o[x] = cv::Vec3b(cv::Vec3f(e.sclera) * (0.6f + 0.4f * std::min(1.f, to_lid.at<float>(y, x) / shade_span)));
       else
         o[x] = sample(photo_, q.x, q.y);
     }

@@ -80,6 +80,7 @@ class Compositor {
   float mouth_width_ = 1;
   MouthColumns rest_mouth_;  // the photo's own mouth opening
   MouthInterior interior_;
+  float light_ = 1;  // the photo's light on the face (1: well lit)
   std::vector<Layer> layers_;
   std::vector<SourceLayer> source_layers_;
   cv::Mat source_;  // the photo as the source layers leave it (empty without them)

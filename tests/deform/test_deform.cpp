@@ -311,3 +311,25 @@ TEST(Composite, ClosedLidsCoverThePupil) {
   }
 }
 
+
+// Eyes turned to the image's right (FAPs 23/24): the place the iris left, on its left,
+// shows sclera: brighter than the iris and near grey, neither a crescent of the photo's
+// own iris nor skin. (The default face's narrow eyes behind glasses show no sclera of
+// their own; its colour was once read off the lids: pink.)
+TEST(Composite, TurnedEyesShowScleraWhereTheIrisWas) {
+  Deformer d(face());
+  Compositor c(face(), photo());
+  fap::Frame f = frame_with({{23, 30000}, {24, 30000}});
+  auto pts = d.deform(f);
+  cv::Mat out;
+  c.render(pts, f, out);
+  const double eye_width = cv::norm(face().feature_points.at("3.7") - face().feature_points.at("3.11"));
+  for (const char* pupil : {"3.5", "3.6"}) {
+    const cv::Point2f p = face().feature_points.at(pupil);
+    const cv::Point left(p + cv::Point2f(float(-0.17 * eye_width), 0));  // inside the iris at rest
+    const cv::Vec3b was = photo().at<cv::Vec3b>(left), now = out.at<cv::Vec3b>(left);
+    const int lo = std::min({now[0], now[1], now[2]}), hi = std::max({now[0], now[1], now[2]});
+    EXPECT_GT(lo, std::max({was[0], was[1], was[2]}) + 30) << pupil << " was " << was << " now " << now;
+    EXPECT_LT(hi - lo, hi / 4) << pupil << " not grey: " << now;
+  }
+}
