@@ -449,13 +449,20 @@ struct Tracker::Impl {
     bool lost = false;
   };
 
-  Flow flow_to(const std::vector<cv::Mat>& from_pyr, const std::vector<cv::Point2f>& from_lm,
-               const std::vector<cv::Point2f>& from_dense, cv::Point2f from_box_c, float from_box_s,
-               const cv::Mat& bgr) const {
-    Flow r;
+  static std::vector<cv::Mat> pyramid(const cv::Mat& bgr) {
     cv::Mat grey;
     cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
-    cv::buildOpticalFlowPyramid(grey, r.pyr, kWin, kLevels);
+    std::vector<cv::Mat> pyr;
+    cv::buildOpticalFlowPyramid(grey, pyr, kWin, kLevels);
+    return pyr;
+  }
+
+  // `pyr`: the frame's pyramid, when the caller has built it already.
+  Flow flow_to(const std::vector<cv::Mat>& from_pyr, const std::vector<cv::Point2f>& from_lm,
+               const std::vector<cv::Point2f>& from_dense, cv::Point2f from_box_c, float from_box_s,
+               const cv::Mat& bgr, std::vector<cv::Mat> pyr = {}) const {
+    Flow r;
+    r.pyr = pyr.empty() ? pyramid(bgr) : std::move(pyr);
     if (!tracking) return r;
     const cv::Rect image(0, 0, bgr.cols, bgr.rows);
     const size_t nl = from_lm.size();
@@ -651,46 +658,75 @@ struct Tracker::Impl {
     return finish(f, d, bgr, lost);
   }
 
-  // Several consecutive frames at once: the flow chain runs through them first, then dlib's
-  // shape predictor runs on all of them in parallel (the tracker's main cost), then each is
-  // fused in order, the drift correction of one carried into the flow of the next. Falls
-  // back to step() per frame around detections and verifications.
+  // The shape predictor's box in the next frame (pyramid `pyr`) from the rigid landmarks'
+  // flow alone, as flow_to moves it; `rigid` and the box's centre and side move on with it.
+  // False where flow_to would lose the face.
+  bool next_box(const std::vector<cv::Mat>& from_pyr, const std::vector<cv::Mat>& pyr, cv::Size size,
+                std::vector<cv::Point2f>& rigid, cv::Point2f& c, float& side, cv::Rect& box) const {
+    std::vector<cv::Point2f> from, next;
+    for (int i : kRigid) from.push_back(rigid[size_t(i)]);
+    std::vector<uchar> st;
+    std::vector<float> err;
+    const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03);
+    cv::calcOpticalFlowPyrLK(from_pyr, pyr, from, next, st, err, kWin, kLevels, term);
+    std::vector<int> good;
+    const cv::Rect image(0, 0, size.width, size.height);
+    for (size_t k = 0; k < from.size(); ++k)
+      if (st[k] && image.contains(cv::Point(next[k]))) good.push_back(int(k));
+    if (good.size() < 4) return false;
+    const Similarity sim = fit_similarity(from, next, good);
+    if (sim.scale() < 0.7 || sim.scale() > 1.4) return false;
+    for (size_t k = 0; k < from.size(); ++k) rigid[size_t(kRigid[k])] = next[k];
+    c = sim(c);
+    side = float(side * sim.scale());
+    box = square(c, side);
+    return (box & image).area() >= box.area() / 2;
+  }
+
+  // Several consecutive frames at once, with the same results as step() frame by frame:
+  // dlib's shape predictor (the tracker's main cost) runs on all of them in parallel, on
+  // boxes moved ahead by the rigid landmarks' flow (next_box); then each frame's flow and
+  // fusion run in order as in step(). Where a frame's own box differs from the one moved
+  // ahead (the fusion moved the rigid landmarks across a pixel's rounding), its prediction
+  // runs again on its own box. Falls back to step() around detections and verifications.
   std::vector<TrackedFrame> step_batch(std::span<const cv::Mat> frames) {
     std::vector<TrackedFrame> out;
     const size_t n = frames.size();
     bool sequential = !tracking || n < 2 || opt.landmark_interval != 1 ||
                       (verify_frames > 0 && since_verify + int64_t(n) >= verify_frames);
-    std::vector<Flow> fl;
+    std::vector<std::vector<cv::Mat>> pyr(n);
+    std::vector<cv::Rect> boxes(n);
     if (!sequential) {
-      fl.reserve(n);
+      std::vector<cv::Point2f> rigid = lm;
+      cv::Point2f c = box_c;
+      float side = box_s;
       for (size_t k = 0; k < n && !sequential; ++k) {
-        fl.push_back(k == 0 ? flow_to(prev_pyr, lm, dense, box_c, box_s, frames[0])
-                            : flow_to(fl[k - 1].pyr, fl[k - 1].flow, fl[k - 1].dense, fl[k - 1].box_c, fl[k - 1].box_s,
-                                      frames[k]));
-        sequential = fl.back().lost;
+        pyr[k] = pyramid(frames[k]);
+        sequential = !next_box(k == 0 ? prev_pyr : pyr[k - 1], pyr[k], frames[k].size(), rigid, c, side, boxes[k]);
       }
     }
     if (sequential) {
       for (const cv::Mat& m : frames) out.push_back(step(m));
       return out;
     }
-    std::vector<std::vector<cv::Point2f>> orig(n), d(n);
-    for (size_t k = 0; k < n; ++k) orig[k] = fl[k].flow;
+    std::vector<std::vector<cv::Point2f>> d(n);
     {
       std::vector<std::future<std::vector<cv::Point2f>>> jobs;
       for (size_t k = 1; k < n; ++k)
-        jobs.push_back(std::async(std::launch::async, [&, k] { return predict(frames[k], fl[k].box); }));
-      d[0] = predict(frames[0], fl[0].box);
+        jobs.push_back(std::async(std::launch::async, [&, k] { return predict(frames[k], boxes[k]); }));
+      d[0] = predict(frames[0], boxes[0]);
       for (size_t k = 1; k < n; ++k) d[k] = jobs[k - 1].get();
     }
-    predictions += int64_t(n);
-    since_verify += int64_t(n);
     for (size_t k = 0; k < n; ++k) {
-      if (k > 0) {
-        // The previous frame's fusion moved its landmarks: move this frame's flow alike.
-        for (size_t i = 0; i < lm.size(); ++i) fl[k].flow[i] += lm[i] - orig[k - 1][i];
+      Flow f = flow_to(prev_pyr, lm, dense, box_c, box_s, frames[k], std::move(pyr[k]));
+      if (f.lost) {  // as step() does: a detection, then frame by frame
+        out.push_back(finish(f, {}, frames[k], true));
+        for (size_t j = k + 1; j < n; ++j) out.push_back(step(frames[j]));
+        return out;
       }
-      out.push_back(finish(fl[k], d[k], frames[k], false));
+      ++predictions, ++since_verify;
+      if (f.box != boxes[k]) d[k] = predict(frames[k], f.box);
+      out.push_back(finish(f, d[k], frames[k], false));
     }
     return out;
   }

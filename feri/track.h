@@ -125,9 +125,9 @@ void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& landmarks);
 struct TrackOptions {
   int landmark_interval = 1;  // run the shape predictor every N frames, Lucas-Kanade in between
   // Frames tracked together (Tracker::step on a span): their shape predictions run in
-  // parallel threads; the flow chain and the fusion stay sequential. 1: strictly per frame
-  // (the default: with dlib at ~1 ms per face the thread hand-off costs more than it saves).
-  int batch = 1;
+  // parallel threads, the flow and the fusion in order; the results are the same as frame
+  // by frame (1). BM_Track on franck: 232 frames/s with 2, 191 with 1, on 2 cores.
+  int batch = 2;
   double verify_seconds = 1;  // verify the tracked face with a local detection this often (0: never)
   // One-euro filter on the landmarks: causal in Tracker::step; track_video then also runs
   // it backwards over the whole video and averages the two, so the result does not lag.

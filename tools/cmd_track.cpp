@@ -143,7 +143,7 @@ Action setup_track(CLI::App& app) {
   app.add_option("--max-frames", a->max_frames, "Track only the first N frames");
   app.add_option("--landmark-interval", a->landmark_interval,
                  "Run dlib's shape predictor every N frames, Lucas-Kanade flow in between (default 1)");
-  app.add_option("--batch", a->batch, "Frames whose shape predictions run in parallel (default 1: one by one)");
+  app.add_option("--batch", a->batch, "Frames whose shape predictions run in parallel (default 2; the same results as 1, frame by frame)");
   app.add_option("--flow-weight", a->flow_weight,
                  "Inner lip middles (where dlib leads): weight of the Lucas-Kanade landmark over dlib's "
                  "where the two agree (0..1, default 0.5)")

@@ -531,6 +531,30 @@ TEST_F(Franck, OpenJawCorrelatesWithTheLipOpening) {
   EXPECT_GT(r0, early);
 }
 
+// Batches (dlib's predictions in parallel) change the speed only: the same landmarks,
+// unsmoothed and smoothed, bit for bit, as frame by frame, through the verifications once
+// a second (frames 24, 48, ...: the batches around them fall back to frame by frame).
+TEST_F(Franck, BatchesTrackExactlyAsFrameByFrame) {
+  feri::TrackOptions o;
+  o.max_frames = 100;
+  o.batch = 1;
+  const feri::Track one = feri::track_video(feri::data::find(Item::FranckVideo)->string(), *det_, o);
+  for (int batch : {2, 3}) {
+    o.batch = batch;
+    const feri::Track t = feri::track_video(feri::data::find(Item::FranckVideo)->string(), *det_, o);
+    ASSERT_EQ(t.frames.size(), one.frames.size());
+    EXPECT_EQ(t.detections, one.detections);
+    EXPECT_EQ(t.predictions, one.predictions) << "batch " << batch;
+    for (size_t i = 0; i < t.frames.size(); ++i) {
+      ASSERT_EQ(t.frames[i].found, one.frames[i].found) << "frame " << i;
+      for (size_t k = 0; k < t.frames[i].landmarks.size(); ++k) {
+        ASSERT_EQ(t.frames[i].unsmoothed[k], one.frames[i].unsmoothed[k]) << "batch " << batch << " frame " << i << " landmark " << k;
+        ASSERT_EQ(t.frames[i].landmarks[k], one.frames[i].landmarks[k]) << "batch " << batch << " frame " << i << " landmark " << k;
+      }
+    }
+  }
+}
+
 TEST_F(Franck, EncodedFramesMaskOnlyObservableFapsAndTheNeutralIsZero) {
   const feri::Encoded enc = feri::encode_track(*track_);
   const auto obs = feri::observable_faps();
