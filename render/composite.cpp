@@ -107,8 +107,10 @@ cv::Mat coverage(const cv::Mat& fine, int k) {
   return c;
 }
 
+}  // namespace
+
 // The first row and the height of a mask's union in each column (height 0: empty column).
-MouthColumns columns_of(const cv::Mat& mask) {
+Compositor::MouthColumns Compositor::columns_of(const cv::Mat& mask) {
   MouthColumns c;
   for (int x = 0; x < mask.cols; ++x) {
     int top = -1, bottom = -1;
@@ -123,9 +125,7 @@ MouthColumns columns_of(const cv::Mat& mask) {
   return c;
 }
 
-}  // namespace
-
-float MouthColumns::at(float u) const {
+float Compositor::MouthColumns::at(float u) const {
   if (height.empty()) return 0;
   const float p = std::clamp(u * float(height.size()) - 0.5f, 0.f, float(height.size() - 1));
   const size_t i = size_t(p), j = std::min(i + 1, height.size() - 1);

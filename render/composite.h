@@ -30,14 +30,6 @@ using Layer = std::function<void(cv::Mat& bgr, const std::vector<cv::Point2f>& d
 // compositor keeps between frames) from `photo`, every frame, so nothing accumulates.
 using SourceLayer = std::function<void(const cv::Mat& photo, cv::Mat& source, const fap::Frame& f)>;
 
-// The height of the mouth's opening (its interior triangles) in each pixel column from
-// the mouth's left end to its right end.
-struct MouthColumns {
-  std::vector<int> top;  // first row of each column, relative to the mask's box (-1: empty)
-  std::vector<float> height;
-  float at(float u) const;  // at u in [0, 1] from the left end to the right, interpolated
-};
-
 class Compositor {
  public:
   // photo: the face's 8-bit BGR photo (kept by reference: it must outlive the compositor).
@@ -59,6 +51,14 @@ class Compositor {
   };
   void composite_eye(const Eye& e, const std::vector<cv::Point2f>& deformed, const fap::Frame& f, cv::Mat& out) const;
   void composite_mouth(const std::vector<cv::Point2f>& deformed, cv::Mat& out) const;
+  // The height of the mouth's opening (its interior triangles) in each pixel column from
+  // the mouth's left end to its right end.
+  struct MouthColumns {
+    std::vector<int> top;  // first row of each column, relative to the mask's box (-1: empty)
+    std::vector<float> height;
+    float at(float u) const;  // at u in [0, 1] from the left end to the right, interpolated
+  };
+  static MouthColumns columns_of(const cv::Mat& mask);
   // The mouth's inside in the rest (photo) frame: the line where the lips meet at rest,
   // which the teeth are placed by, and what moves them.
   struct MouthInterior {
