@@ -36,6 +36,20 @@ fap::Frame frame_with(std::initializer_list<std::pair<int, double>> values) {
   return f;
 }
 
+// The default face's frame with `values` set, rendered: the deformed vertices and the picture.
+struct Rendered {
+  std::vector<cv::Point2f> pts;
+  cv::Mat out;
+};
+Rendered render_with(std::initializer_list<std::pair<int, double>> values) {
+  Compositor c(face(), photo());
+  Deformer d(face());
+  const fap::Frame f = frame_with(values);
+  Rendered r{d.deform(f), {}};
+  c.render(r.pts, f, r.out);
+  return r;
+}
+
 int vertex(const char* fp) {
   int v = face().mesh.find_feature(fp);
   EXPECT_GE(v, 0) << fp;
@@ -143,12 +157,7 @@ TEST(Composite, AllFapsZeroGivesThePhotoExactly) {
 }
 
 TEST(Composite, OpenMouthShowsTheCavityNotSkin) {
-  Compositor c(face(), photo());
-  Deformer d(face());
-  fap::Frame f = frame_with({{3, 700}});
-  auto pts = d.deform(f);
-  cv::Mat out;
-  c.render(pts, f, out);
+  const auto [pts, out] = render_with({{3, 700}});
   // The middle of the opening: between the upper inner lip and the lowered lower inner lip.
   cv::Point2f top = pts[size_t(vertex("2.2"))], bottom = pts[size_t(vertex("2.3"))];
   ASSERT_GT(bottom.y - top.y, 8.f);
@@ -164,15 +173,10 @@ TEST(Composite, OpenMouthShowsTheCavityNotSkin) {
 // cavity once faded with the middle's opening, so this showed the photo's stretched lip
 // line.) There the upper teeth show, as they do under a lip pulled down.
 TEST(Composite, MouthOpenAtOneSideShowsTheInsideThere) {
-  Compositor c(face(), photo());
-  Deformer d(face());
-  fap::Frame f = frame_with({{11, -300}, {58, -300}});
-  auto pts = d.deform(f);
+  const auto [pts, out] = render_with({{11, -300}, {58, -300}});
   cv::Point2f top = pts[size_t(vertex("2.7"))], bottom = pts[size_t(vertex("2.9"))];
   ASSERT_GT(bottom.y - top.y, 6.f);
   ASSERT_LT(pts[size_t(vertex("2.3"))].y - pts[size_t(vertex("2.2"))].y, 3.f);  // the middle stays closed
-  cv::Mat out;
-  c.render(pts, f, out);
   cv::Point mid((top + bottom) * 0.5f);
   cv::Vec3b got = out.at<cv::Vec3b>(mid), was = photo().at<cv::Vec3b>(mid);
   // Not the lip's red (in the photo red leads green there by about 100 levels).
@@ -184,12 +188,7 @@ TEST(Composite, MouthOpenAtOneSideShowsTheInsideThere) {
 // shows both rows, bright (teeth, not skin or the cavity), each near its own lip, with the
 // dark cavity between them; between neighbouring teeth the picture darkens (the gaps).
 TEST(Composite, WideOpenJawShowsBothRowsOfTeethAndTheCavity) {
-  Compositor c(face(), photo());
-  Deformer d(face());
-  fap::Frame f = frame_with({{3, 700}});
-  auto pts = d.deform(f);
-  cv::Mat out;
-  c.render(pts, f, out);
+  const auto [pts, out] = render_with({{3, 700}});
   const cv::Point2f top = pts[size_t(vertex("2.2"))], bottom = pts[size_t(vertex("2.3"))];
   const float h = bottom.y - top.y;
   ASSERT_GT(h, 12.f);
@@ -223,13 +222,9 @@ TEST(Composite, WideOpenJawShowsBothRowsOfTeethAndTheCavity) {
 // motion) and leaves the upper teeth where they are: their edges, found from the middle of
 // the cavity as the first bright rows above and below it.
 TEST(Composite, UpperTeethStayWithTheHeadLowerTeethMoveWithTheJaw) {
-  Compositor c(face(), photo());
-  Deformer d(face());
   auto edges = [&](double jaw, float& upper, float& lower, float& chin) {
-    fap::Frame f = frame_with({{3, jaw}});
-    auto pts = d.deform(f);
-    cv::Mat out, grey;
-    c.render(pts, f, out);
+    const auto [pts, out] = render_with({{3, jaw}});
+    cv::Mat grey;
     cv::cvtColor(out, grey, cv::COLOR_BGR2GRAY);
     const cv::Point2f top = pts[size_t(vertex("2.2"))], bottom = pts[size_t(vertex("2.3"))];
     const int x = int(std::lround(top.x)), mid = int((top.y + bottom.y) / 2);
@@ -317,12 +312,7 @@ TEST(Composite, ClosedLidsCoverThePupil) {
 // own iris nor skin. (The default face's narrow eyes behind glasses show no sclera of
 // their own; its colour was once read off the lids: pink.)
 TEST(Composite, TurnedEyesShowScleraWhereTheIrisWas) {
-  Deformer d(face());
-  Compositor c(face(), photo());
-  fap::Frame f = frame_with({{23, 30000}, {24, 30000}});
-  auto pts = d.deform(f);
-  cv::Mat out;
-  c.render(pts, f, out);
+  const cv::Mat out = render_with({{23, 30000}, {24, 30000}}).out;
   const double eye_width = cv::norm(face().feature_points.at("3.7") - face().feature_points.at("3.11"));
   for (const char* pupil : {"3.5", "3.6"}) {
     const cv::Point2f p = face().feature_points.at(pupil);
