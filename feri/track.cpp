@@ -334,6 +334,7 @@ std::vector<cv::Point2f> NeutralPose::stabilise(std::span<const cv::Point2f> fra
 namespace {
 const cv::Size kWin(15, 15);
 constexpr int kLevels = 3;
+const cv::TermCriteria kTerm(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03);  // Lucas-Kanade iterations
 }  // namespace
 
 struct Tracker::Impl {
@@ -476,7 +477,6 @@ struct Tracker::Impl {
     // tip and nostrils: with 9 px the closed loop read FAPs 61-64 better (slopes 0.54-0.62
     // against 0.31-0.50), but franck's tracked FAPs reproduced his real frames worse (feri
     // eval, geometry only, wrinkle-region SSIM 0.7127 -> 0.7028).
-    const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03);
     const cv::Size small(opt.flow_window, opt.flow_window);
     auto in_small = [&](size_t i) {
       return i < nl && i >= 17 && std::find(std::begin(kRigid), std::end(kRigid), int(i)) == std::end(kRigid);
@@ -489,8 +489,8 @@ struct Tracker::Impl {
       for (size_t i = 0; i < pts.size(); ++i) (in_small(i) ? pts_s : pts_l).push_back(pts[i]);
       std::vector<uchar> st_s, st_l;
       std::vector<float> err;
-      cv::calcOpticalFlowPyrLK(a, b, pts_s, next_s, st_s, err, small, kLevels, term);
-      cv::calcOpticalFlowPyrLK(a, b, pts_l, next_l, st_l, err, kWin, kLevels, term);
+      cv::calcOpticalFlowPyrLK(a, b, pts_s, next_s, st_s, err, small, kLevels, kTerm);
+      cv::calcOpticalFlowPyrLK(a, b, pts_l, next_l, st_l, err, kWin, kLevels, kTerm);
       next.resize(pts.size());
       status.resize(pts.size());
       for (size_t i = 0, j_s = 0, j_l = 0; i < pts.size(); ++i)
@@ -667,8 +667,7 @@ struct Tracker::Impl {
     for (int i : kRigid) from.push_back(rigid[size_t(i)]);
     std::vector<uchar> st;
     std::vector<float> err;
-    const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03);
-    cv::calcOpticalFlowPyrLK(from_pyr, pyr, from, next, st, err, kWin, kLevels, term);
+    cv::calcOpticalFlowPyrLK(from_pyr, pyr, from, next, st, err, kWin, kLevels, kTerm);
     std::vector<int> good;
     const cv::Rect image(0, 0, size.width, size.height);
     for (size_t k = 0; k < from.size(); ++k)
