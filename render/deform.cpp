@@ -3,6 +3,7 @@
 #include "render/mesh_template.h"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 
 namespace feri::render {
@@ -111,6 +112,7 @@ Deformer::Deformer(const FaceModel& face) {
     head_weight_[size_t(passive_[i])] = std::clamp(w, 0.f, 1.f);
   }
 
+  hold_canthal_skin(face);
   // The head pivot (MPEG-4 point 7.1, the top of the spine) is not on a frontal photo's
   // mesh: take the point below the eyes' midpoint at the chin's height.
   auto fp = [&](const char* id, cv::Point2f fallback) {
@@ -121,6 +123,38 @@ Deformer::Deformer(const FaceModel& face) {
   cv::Point2f eyes = (fp("3.5", centre) + fp("3.6", centre)) * 0.5f;
   cv::Point2f chin = fp("2.1", centre);
   pivot_ = {eyes.x, chin.y};
+}
+
+// The brows lift the skin above the eyes, not the skin at the eye corners' level, which the
+// lateral canthal tendons hold to the bone. The spline alone carried 40-50% of a brow raise
+// to the skin just beside and below the (still) outer eye corners, 4.9 px of a 9.5 px raise
+// on the default face, shearing the skin round the corner. So the brows' share of each
+// passive vertex's motion fades to zero from kCanthalBand of the brows' height above the
+// line through the outer eye corners down to that line (smoothstep), and stays zero below it.
+void Deformer::hold_canthal_skin(const FaceModel& face) {
+  constexpr double kCanthalBand = 0.3;
+  auto l = face.feature_points.find("3.7"), r = face.feature_points.find("3.8");
+  if (l == face.feature_points.end() || r == face.feature_points.end() || l->second.x == r->second.x) return;
+  const cv::Point2f a = l->second, b = r->second;
+  auto line_y = [&](float x) { return a.y + (b.y - a.y) * (x - a.x) / (b.x - a.x); };
+  std::vector<char> brow(rest_.size(), 0);  // the vertices the eyebrow FAPs (group 4) move
+  for (int k = 3; k <= fap::kNumFaps; ++k)
+    if (fap::fap_info(k).group == 4)
+      for (const Move& mv : moves_[k]) brow[size_t(mv.vertex)] = 1;
+  double height = 0;
+  int nb = 0;
+  for (size_t v = 0; v < rest_.size(); ++v)
+    if (brow[v]) height += line_y(rest_[v].x) - rest_[v].y, ++nb;
+  if (nb == 0 || height <= 0) return;
+  height /= nb;
+  const size_t n = control_.size();
+  for (size_t i = 0; i < passive_.size(); ++i) {
+    const cv::Point2f& p = rest_[size_t(passive_[i])];
+    const double t = std::clamp((line_y(p.x) - p.y) / (kCanthalBand * height), 0.0, 1.0);
+    const float keep = float(t * t * (3 - 2 * t));
+    for (size_t c = 0; c < n; ++c)
+      if (brow[size_t(control_[c])]) spline_[i * n + c] *= keep;
+  }
 }
 
 Deformer::Deformer(Deformer&&) noexcept = default;

@@ -4,8 +4,9 @@
 // a FAP's own point, plus the points it carries, e.g. the jaw the lower lip); FAPs acting on
 // one point add. Border vertices never move, nor, for expressions, the template's two
 // rings outside the face outline. Passive vertices follow by a thin-plate spline through
-// those vertices' displacements, precomputed per face, so a frame
-// costs one matrix-vector product. Head rotation (FAPs 48-50) turns every vertex about the
+// those vertices' displacements, precomputed per face, so a frame costs one matrix-vector
+// product; the brows' share of it fades out towards the eye corners' level (the canthal
+// tendons hold the skin there). Head rotation (FAPs 48-50) turns every vertex about the
 // head pivot, roll in the image plane and yaw/pitch through the vertex depths (weak
 // perspective), faded to zero towards the fixed border by the same spline.
 #pragma once
@@ -49,6 +50,8 @@ class Deformer {
   std::vector<float> head_weight_;      // per vertex: 1 on the face, fading to 0 at the border
   std::vector<float> spline_;           // passive x control, row-major
   cv::Point2f pivot_;
+
+  void hold_canthal_skin(const FaceModel& face);  // after the spline and the head weights
 };
 
 }  // namespace feri::render

@@ -118,6 +118,39 @@ TEST(Deform, BorderNeverMovesAndPassiveVerticesFollowSmoothly) {
   }
 }
 
+// The skin at the eye corners' level is held to the bone (the canthal tendons): a brow
+// raise lifts the brows and the skin above the eyes, and leaves the skin beside and below
+// the outer eye corners still (the spline alone moved it up to half the raise).
+TEST(Deform, BrowRaiseLeavesTheSkinBesideTheEyeCornersStill) {
+  Deformer d(face());
+  const auto out = d.deform(frame_with({{31, 150}, {32, 150}, {33, 150}, {34, 150}, {35, 150}, {36, 150}}));
+  const Mesh& mesh = face().mesh;
+  const double raise = 150 * face().fapu.ens;
+  for (const char* fp : {"4.1", "4.2", "4.3", "4.4", "4.5", "4.6"}) {
+    const size_t v = size_t(vertex(fp));
+    EXPECT_NEAR(out[v].y - mesh.vertices[v].p.y, -raise, 1e-3) << fp;
+  }
+  const cv::Point2f a = mesh.vertices[size_t(vertex("3.7"))].p, b = mesh.vertices[size_t(vertex("3.8"))].p;
+  const double iod = cv::norm(a - b);
+  int beside = 0, above = 0;
+  for (size_t i = 0; i < out.size(); ++i) {
+    if (mesh.vertices[i].role != VertexRole::Passive) continue;
+    const cv::Point2f p = mesh.vertices[i].p;
+    const double line = a.y + (b.y - a.y) * (p.x - a.x) / (b.x - a.x);
+    const double near_corner = std::min(cv::norm(p - a), cv::norm(p - b));
+    if (p.y >= line && near_corner < 0.25 * iod) {
+      EXPECT_LT(cv::norm(out[i] - p), 0.02 * raise) << "vertex " << i << " beside an eye corner";
+      ++beside;
+    }
+    // The skin just under the brows still goes up with them.
+    if (p.y < line - 0.6 * (line - mesh.vertices[size_t(vertex("4.5"))].p.y) && near_corner < 0.4 * iod &&
+        out[i].y - p.y < -0.3 * raise)
+      ++above;
+  }
+  EXPECT_GE(beside, 2);
+  EXPECT_GE(above, 2);
+}
+
 TEST(Deform, HeadRollTurnsTheEyeLine) {
   Deformer d(face());
   const double angle = 0.1;  // radians
