@@ -126,10 +126,12 @@ constexpr int kRigid[] = {36, 39, 42, 45, 27, 28, 29, 30, 31, 32, 33, 34, 35};
 // the columella base. Not the nose tip and nostrils (FAPs 61-64 move them, and a flared
 // nostril or a bent tip turned the head: on the renderer's own landmarks bend_nose slope
 // 0.57, open_jaw 1.15, shift_jaw r 0.82), nor the nostrils' inner points 32/34 (they move
-// with the flare: second closed loop lower_t_midlip_o r 0.95 -> 0.97). 29 stays although
-// the renderer moves it a little with a raised tip: without it franck open_jaw vs lip gap
-// read 0.90 instead of 0.94.
-constexpr int kPoseRigid[] = {36, 39, 42, 45, 27, 28, 29, 33};
+// with the flare: second closed loop lower_t_midlip_o r 0.95 -> 0.97), nor 29, low on the
+// bridge, which the renderer moves by half the tip's raise or bend (FAPs 63/64): with it
+// the still head of the second closed loop read pitch and yaw RMS 1500 / 2100 units, r
+// -0.94 with 63 / 64, and the lower lids and shift_jaw r 0.79 / 0.83 / 0.93 instead of
+// 0.86 / 0.92 / 0.97 (franck open_jaw vs lip gap 0.921 with it, 0.929 without).
+constexpr int kPoseRigid[] = {36, 39, 42, 45, 27, 28, 33};
 
 HeadPose pose_from(std::span<const cv::Point2f> lm, cv::Size image, cv::Mat* rvec, cv::Mat* tvec, bool guess) {
   HeadPose p;
