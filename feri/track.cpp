@@ -282,6 +282,14 @@ cv::Point2f NeutralPose::apply(const RelativePose& p, size_t i, cv::Point2f q) c
   return {float(p.scale * (u * cr + v * sr) + p.t.x), float(p.scale * (-u * sr + v * cr) + p.t.y)};
 }
 
+// The outer eye corners' height counts for 0.3 in the pose fit: it follows the lids and the
+// skin above the corner (which a brow raise lifts) in the flow, while their x and the other
+// rigid points hold. On a still head the outer brows alone read pitch / yaw RMS 940 / 1160
+// units; second closed loop lower lids r 0.86 / 0.92 -> 0.92 / 0.94 and shift_jaw 0.97 ->
+// 0.99, first loop roll RMS 299 -> 288, franck open_jaw vs lip gap 0.929 -> 0.935 (0.5 and
+// 0.15 read within 0.02 of these; 0 lost 0.05 on the right lower lid).
+constexpr double kOuterCornerHeightWeight = 0.3;
+
 RelativePose NeutralPose::fit(std::span<const cv::Point2f> frame, bool with_pitch) const {
   if (frame.size() != neutral_.size()) throw std::invalid_argument("expected 68 landmarks");
   // Start from the similarity of the rigid landmarks (angle() is clockwise on screen).
@@ -307,8 +315,9 @@ RelativePose NeutralPose::fit(std::span<const cv::Point2f> frame, bool with_pitc
       const double pw = with_pitch ? 1.0 : 0.0;  // held at 0: the SVD solve then leaves it there
       const cv::Vec6d jx(u * cr + v * sr, sc * (-u * sr + v * cr), sc * cr * du, pw * sc * sr * dv, 1, 0);
       const cv::Vec6d jy(-u * sr + v * cr, sc * (-u * cr - v * sr), -sc * sr * du, pw * sc * cr * dv, 0, 1);
-      JtJ += w * (jx * jx.t() + jy * jy.t());
-      Jtr += w * (jx * rx + jy * ry);
+      const double wy = (i == 36 || i == 45) ? kOuterCornerHeightWeight : 1.0;
+      JtJ += w * (jx * jx.t() + wy * jy * jy.t());
+      Jtr += w * (jx * rx + wy * jy * ry);
     }
     cv::Vec6d step;
     if (!cv::solve(JtJ, Jtr, step, cv::DECOMP_SVD)) break;

@@ -252,9 +252,10 @@ std::vector<cv::Point2f> stabilise(std::span<const cv::Point2f> frame, std::span
 // y cos pitch + depth sin pitch), rolled in the image plane, scaled and moved:
 //   p = scale R(roll) (x cos(yaw) + d sin(yaw), y cos(pitch) + d sin(pitch)) + t
 // with x, y relative to the neutral rigid landmarks' centroid, R(roll) counter-clockwise on
-// screen for positive roll. Fitted on the rigid landmarks (eye corners and nose) by
-// Gauss-Newton with Huber weights (a stray landmark does not tilt the pose). Angles are
-// positive in their FAPs' directions, so FAPs 48-50 are the angles themselves.
+// screen for positive roll. Fitted on the rigid landmarks (eye corners and nose bridge; the
+// outer corners' height, which the lids and brows pull, counts for less) by Gauss-Newton
+// with Huber weights (a stray landmark does not tilt the pose). Angles are positive in
+// their FAPs' directions, so FAPs 48-50 are the angles themselves.
 struct RelativePose {
   double pitch = 0, yaw = 0, roll = 0, scale = 1;
   cv::Point2d t;  // image position of the neutral centroid

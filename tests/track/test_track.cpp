@@ -843,10 +843,11 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
   // lagging (and the pose left the nose out): r 0.966-1.000, RMS 18-42 units on the lips and
   // brows, open_jaw 24, eyelids 94-97, yaw 1143, roll 310; slopes unchanged. Since the
   // renderer's teeth hang from the head and ride on the jaw: r 0.954-1.000, RMS 18-44,
-  // open_jaw 23, eyelids 91-109, yaw 1285, roll 402. Since the pose left 29
-  // out and the brows stopped lifting the skin beside the eye corners: r 0.967-1.000, RMS
-  // 15-41, open_jaw 24, eyelids 100, yaw 1289, roll 299. The bars stay as
-  // they were set; the second loop covers the other observable FAPs.
+  // open_jaw 23, eyelids 91-109, yaw 1285, roll 402. Since the pose left 29 out (and
+  // weighs the outer eye corners' height less) and the brows stopped lifting the skin
+  // beside the eye corners: r 0.965-1.000, RMS 15-42, open_jaw 24, eyelids 92-93, yaw
+  // 1305, roll 288. The bars stay as they were set; the second loop covers the other
+  // observable FAPs.
   const Bar bars[] = {{3, 80, 0.75},      // open_jaw: 48.0, slope 0.91
                       {31, 45, 0.75},     // raise_l_i_eyebrow: 24.0, 0.82
                       {32, 45, 0.75},     // raise_r_i_eyebrow: 24.0, 0.83
@@ -952,18 +953,20 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
   //    before), 9 0.528 (0.645), 11 0.778 (0.836). The renderer's own landmark vertices read them at r >= 0.985
   //    (ClosedLoop.RendererLandmarksEncodeBack), so they are in the geometry and stay in
   //    the output; the outer points moving with them read r 0.97-1.00 (51, 55-58).
-  //    Since the pose left 29 out (feri/track.cpp, kPoseRigid): 8 0.848, 9 0.747.
+  //    Since the pose was fixed (the lower lids below): 8 0.851, 9 0.767.
   //  - The outer lower lip middle (52): its landmark (57) reads r 0.93 on its own, and 52 is
   //    the lip's motion less the jaw's.
-  //  - The lower lids (21, 22, moving 1.1 px at 150 IRISD units on this face): the
-  //    stabilisation, and the lid landmarks (slope 0.78-0.82 even on the renderer's own
-  //    vertices). Measured without the stabilisation (the head is still in this file) they
-  //    read r 0.999. Two fixes lifted them and shift_jaw (15) from 0.56 / 0.81 / 0.84: the
-  //    renderer's brows no longer lift the skin beside the outer eye corners, which the
-  //    flow there had followed (render::Deformer; 0.79 / 0.83 / 0.93), and the pose left
-  //    out 29, which the renderer moves with the nose tip (0.86 / 0.92 / 0.97 with both).
-  //    The eye corners in the small flow window had also helped this file, but cost the
-  //    first loop's pose (yaw RMS 1143 -> 1587) and franck (open_jaw vs lip gap 0.88-0.90).
+  //  - The lower lids' slopes (21, 22, moving 1.1 px at 150 IRISD units on this face): the
+  //    lid landmarks (0.78-0.82 even on the renderer's own vertices) and the one-euro
+  //    smoothing of so small a motion. Their r and shift_jaw's (15) rest on the
+  //    stabilisation (without it, the head being still in this file, r 0.999), and three
+  //    fixes lifted them from 0.56 / 0.81 / 0.84 to 0.92 / 0.94 / 0.99: the renderer's
+  //    brows no longer lift the skin beside the outer eye corners, which the flow there
+  //    followed (render::Deformer; 0.79 / 0.83 / 0.93); the pose leaves out 29, which the
+  //    renderer moves with the nose tip (0.86 / 0.92 / 0.97); the outer corners' height
+  //    counts for 0.3 in the pose (feri/track.cpp). The eye corners in the small flow
+  //    window had also helped this file, but cost the first loop's pose (yaw RMS 1143 ->
+  //    1587) and franck (open_jaw vs lip gap 0.88-0.90).
   //  - The slopes below 0.75 (brows 0.70-0.81, nose 0.28-0.60, midlip_o 0.58-0.65): the
   //    flow window averaging a feature with skin beside it that moves less, as in the
   //    first loop. The nose in the expression points' 9 px window read 0.54-0.64 here, but
@@ -977,15 +980,15 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
                       {52, 110, 0.45, 0.75},  // raise_b_midlip_o: 60.1, r 0.839, 0.58
                       {8, 65, 0.4, 0.75},     // lower_t_lip_lm: 37.4, r 0.848, 0.51
                       {55, 50, 0.55},         // lower_t_lip_lm_o: 29.5, r 0.972, 0.65
-                      {9, 100, 0.2, 0.6},     // lower_t_lip_rm: 57.5, r 0.747, 0.32
+                      {9, 100, 0.2, 0.65},    // lower_t_lip_rm: 57.1, r 0.767, 0.32
                       {56, 50, 0.5},          // lower_t_lip_rm_o: 27.5, r 0.985, 0.63
                       {10, 110, 0.35, 0.6},   // raise_b_lip_lm: 61.1, r 0.740, 0.54
                       {57, 35, 0.7},          // raise_b_lip_lm_o: 22.8, r 0.987, 0.78
                       {11, 85, 0.55, 0.7},    // raise_b_lip_rm: 55.8, r 0.779, 0.70
                       {58, 30, 0.75},         // raise_b_lip_rm_o: 17.7, r 0.995, 0.81
-                      {15, 30, 0.75},         // shift_jaw: 14.1, r 0.972, 0.98
-                      {21, 120, 0.2, 0.75},   // close_b_l_eyelid: 70.7, r 0.861, 0.32
-                      {22, 120, 0.2, 0.8},    // close_b_r_eyelid: 70.3, r 0.917, 0.34
+                      {15, 20, 0.75},         // shift_jaw: 9.9, r 0.985, 0.95
+                      {21, 120, 0.2},         // close_b_l_eyelid: 71.9, r 0.915, 0.29
+                      {22, 120, 0.2},         // close_b_r_eyelid: 69.8, r 0.944, 0.34
                       {35, 40, 0.65},         // raise_l_o_eyebrow: 21.4, r 0.999, 0.80
                       {36, 35, 0.75},         // raise_r_o_eyebrow: 19.8, r 0.999, 0.81
                       {37, 30, 0.6},          // squeeze_l_eyebrow: 17.3, r 1.000, 0.70
