@@ -120,10 +120,6 @@ class RatioExtractor {
   // its canonical coordinates to its pixels.
   void align(const FeatureCurves& canonical_curves, const cv::Mat& gray, const cv::Matx23d& minv, cv::Mat& qx,
              cv::Mat& qy) const;
-  // The frame's luminance at the canonical pixels, sampled as the reference's was (see the
-  // top): map_x/map_y give each pixel of roi() its place in the frame (frame pixels).
-  void pull_back(const cv::Mat& gray, const cv::Mat& map_x, const cv::Mat& map_y, cv::Mat& luma) const;
-  const cv::Rect& roi() const { return roi_; }  // the reference pixels the canonical frame draws on
 
  private:
   RatioOptions opt_;
@@ -140,9 +136,12 @@ class RatioExtractor {
   cv::Matx23d roi_to_canon_;
   double sigma_ = 0;
   void shrink(const cv::Mat& roi_luma, cv::Mat& canonical_luma) const;  // low-pass, into the canonical frame
+  // The frame's luminance at the canonical pixels, sampled as the reference's was (see the
+  // top): map_x/map_y give each pixel of roi_ its place in the frame (frame pixels).
+  void pull_back(const cv::Mat& gray, const cv::Mat& map_x, const cv::Mat& map_y, cv::Mat& luma) const;
   template <class InFrame>
   void divide(const cv::Mat& frame_luma, InFrame&& in_frame, cv::Mat& R) const;
-  std::vector<cv::Point2f> mesh_c_, mesh_roi_;  // the reference mesh, canonical and roi() pixels
+  std::vector<cv::Point2f> mesh_c_, mesh_roi_;  // the reference mesh, canonical and roi_ pixels
   std::vector<render::Tri> tris_;
   Masks masks_r_;
   cv::Mat luma_r_, flow_weight_, flow_norm_;
