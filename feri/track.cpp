@@ -285,9 +285,10 @@ cv::Point2f NeutralPose::apply(const RelativePose& p, size_t i, cv::Point2f q) c
 // The outer eye corners' height counts for 0.3 in the pose fit: it follows the lids and the
 // skin above the corner (which a brow raise lifts) in the flow, while their x and the other
 // rigid points hold. On a still head the outer brows alone read pitch / yaw RMS 940 / 1160
-// units; second closed loop lower lids r 0.86 / 0.92 -> 0.92 / 0.94 and shift_jaw 0.97 ->
-// 0.99, first loop roll RMS 299 -> 288, franck open_jaw vs lip gap 0.929 -> 0.935 (0.5 and
-// 0.15 read within 0.02 of these; 0 lost 0.05 on the right lower lid).
+// units with full weight, 360 / 1040 with 0.3; second closed loop lower lids r 0.86 / 0.92
+// -> 0.92 / 0.94 and shift_jaw 0.97 -> 0.99, first loop roll RMS 299 -> 288, franck
+// open_jaw vs lip gap 0.929 -> 0.935 (0.5 and 0.15 read within 0.02 of these; 0 lost 0.05
+// on the right lower lid).
 constexpr double kOuterCornerHeightWeight = 0.3;
 
 RelativePose NeutralPose::fit(std::span<const cv::Point2f> frame, bool with_pitch) const {
