@@ -386,6 +386,7 @@ struct Tracker::Impl {
   // reads the turn, and the carry correction puts it on the lip corners, closed loop
   // stretch r 0.98 -> 0.76.)
   static bool dlib_leads(size_t i) { return (i >= 61 && i <= 63) || (i >= 65 && i <= 67); }
+  static bool outer_lip_between_corners(size_t i) { return (i >= 49 && i <= 53) || (i >= 55 && i <= 59); }
 
   // dlib's landmarks in `box` (stable: LandmarkDetector::stable_landmarks), the
   // inner lips refined on the picture.
@@ -598,7 +599,8 @@ struct Tracker::Impl {
           cv::Point2f& D = disagreement[i];
           D += (d[i] - p - D) * drift_alpha;
           const double ed = norm(D) / iod;
-          const double excess = ed > opt.dlib_tolerance ? opt.drift_gain * (ed - opt.dlib_tolerance) / ed : 0.0;
+          const double tol = outer_lip_between_corners(i) ? opt.lip_tolerance : opt.dlib_tolerance;
+          const double excess = ed > tol ? opt.drift_gain * (ed - tol) / ed : 0.0;
           const cv::Point2f corr = D * float(excess);
           fused[i] = p + corr;
           D -= corr;

@@ -146,6 +146,11 @@ struct TrackOptions {
   // fb_limit IOD; from a quarter of it on, partly) moves as dlib's landmark does, keeping
   // its offset from it.
   double dlib_tolerance = 0.1;
+  // The tolerance on the outer lip points between the corners (49-53, 55-59): their flow
+  // drifts as the lip deforms under its window (the lower lip's middle by 3-4 px on the
+  // second closed loop, raise_b_midlip_o r 0.84; 0.92 with this), and dlib errs less there
+  // than at the corners, which it hardly follows on a stretch.
+  double lip_tolerance = 0.05;
   double drift_gain = 0.5;
   double drift_seconds = 0.5;  // time constant of the disagreement average (0: each frame's own)
   double fb_limit = 0.02;

@@ -954,8 +954,6 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
   //    (ClosedLoop.RendererLandmarksEncodeBack), so they are in the geometry and stay in
   //    the output; the outer points moving with them read r 0.97-1.00 (51, 55-58).
   //    Since the pose was fixed (the lower lids below): 8 0.851, 9 0.767.
-  //  - The outer lower lip middle (52): its landmark (57) reads r 0.93 on its own, and 52 is
-  //    the lip's motion less the jaw's.
   //  - The lower lids' slopes (21, 22, moving 1.1 px at 150 IRISD units on this face): the
   //    lid landmarks (0.78-0.82 even on the renderer's own vertices) and the one-euro
   //    smoothing of so small a motion. Their r and shift_jaw's (15) rest on the
@@ -977,7 +975,7 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
                       {4, 85, 0.4, 0.8},      // lower_t_midlip: 49.3, r 0.889, 0.49
                       {51, 50, 0.55},         // lower_t_midlip_o: 31.8, r 0.992, 0.62
                       {5, 100, 0.4, 0.75},    // raise_b_midlip: 66.6, r 0.828, 0.53
-                      {52, 110, 0.45, 0.75},  // raise_b_midlip_o: 60.1, r 0.839, 0.58
+                      {52, 85, 0.45},         // raise_b_midlip_o: 47.7, r 0.923, 0.62 (0.84 before the lip points held closer to dlib)
                       {8, 65, 0.4, 0.75},     // lower_t_lip_lm: 37.4, r 0.848, 0.51
                       {55, 50, 0.55},         // lower_t_lip_lm_o: 29.5, r 0.972, 0.65
                       {9, 100, 0.2, 0.65},    // lower_t_lip_rm: 57.1, r 0.767, 0.32
