@@ -164,20 +164,36 @@ TEST(Deform, HeadRollTurnsTheEyeLine) {
 
 // FAP 49 head_yaw positive is "left" (spec/faps.tsv): the head turns to the face's own left,
 // so its front (the nose tip, 9.3, the deepest vertex) moves towards the image's right (+x)
-// relative to the outline (depth 0), and the lips and eyes (in between) move less.
+// relative to the outline beside the cheeks (depth 0), and the lips and eyes (in between)
+// move less.
 TEST(Deform, HeadYawPositiveTurnsTheNoseToTheImageRight) {
   Deformer d(face());
   const double angle = 0.1;  // radians
   auto out = d.deform(frame_with({{49, angle / fap::Fapu::au}}));
   auto dx = [&](const char* fp) { return out[size_t(vertex(fp))].x - face().mesh.vertices[size_t(vertex(fp))].p.x; };
   const double iod = face().fit.iod_px;
-  EXPECT_GT(dx("9.3") - dx("2.1"), 0.05 * iod);
+  EXPECT_GT(dx("9.3") - dx("2.13"), 0.05 * iod);
   EXPECT_GT(dx("9.3"), dx("3.7"));
   EXPECT_GT(dx("9.3"), dx("8.1"));
-  EXPECT_NEAR(dx("2.1"), 0, 0.01 * iod);  // on the outline: depth 0
+  EXPECT_NEAR(dx("2.13"), 0, 0.01 * iod);  // on the outline beside the cheek: depth 0
+  EXPECT_GT(dx("2.1"), 0.02 * iod);         // the chin, in front, turns with the face
   // Negative yaw mirrors it; pitch down (48) moves the nose tip down (+y).
   EXPECT_LT(d.deform(frame_with({{49, -angle / fap::Fapu::au}}))[size_t(vertex("9.3"))].x - face().mesh.vertices[size_t(vertex("9.3"))].p.x, -0.05 * iod);
   EXPECT_GT(d.deform(frame_with({{48, angle / fap::Fapu::au}}))[size_t(vertex("9.3"))].y - face().mesh.vertices[size_t(vertex("9.3"))].p.y, 0.05 * iod);
+}
+
+// A nod carries the chin with the lips: the jaw line below the mouth is the chin's contour,
+// in front (mesh template version 4). At depth 0, as the outline beside the cheeks, a nod
+// of 0.1 rad moved it against the lower lip by 0.07 IOD: the jaw seemed to open.
+TEST(Deform, HeadPitchCarriesTheChinWithTheLips) {
+  Deformer d(face());
+  const double iod = face().fit.iod_px;
+  for (double angle : {0.1, -0.1}) {
+    auto out = d.deform(frame_with({{48, angle / fap::Fapu::au}}));
+    auto dy = [&](const char* fp) { return out[size_t(vertex(fp))].y - face().mesh.vertices[size_t(vertex(fp))].p.y; };
+    EXPECT_GT(std::abs(dy("2.1")), 0.03 * iod) << angle;
+    EXPECT_LT(std::abs(dy("2.1") - dy("8.2")), 0.03 * iod) << angle;
+  }
 }
 
 TEST(Composite, AllFapsZeroGivesThePhotoExactly) {

@@ -187,7 +187,7 @@ int main() {
 
   MeshTemplate t;
   t.name = "feri-face-mesh";
-  t.version = 3;
+  t.version = 4;
   t.num_spokes = S;
   t.ring_t = {0.3, 0.65};
   t.spoke_vertices.assign(S, {-1, -1, -1, -1});
@@ -247,6 +247,15 @@ int main() {
   for (int i = 36; i <= 47; ++i) b.v[i].depth -= 0.03;
   for (int i : {lid31, lid32, lid33, lid34}) b.v[i].depth -= 0.03;
   for (int i = 48; i <= 67; ++i) b.v[i].depth += 0.05;
+  // The jaw line below the mouth is not the silhouette of the head's side but the chin's own
+  // contour, in front: its depth rises from 0 at the jaw's angles (landmarks 4, 12) to
+  // kChinDepth at the chin (8), a little behind the chin boss (2.10, 0.51). At 0 (version 3)
+  // a nod of 0.1 rad moved the chin against the lips by 0.07 IOD, and a turn left it behind.
+  constexpr double kChinDepth = 0.5;
+  for (int i = 5; i <= 11; ++i) {
+    const double s = b.v[i].p.x / b.v[4].p.x;
+    b.v[i].depth = kChinDepth * (1 - s * s);
+  }
 
   // The seven curves.
   t.curves["outline"] = outline;

@@ -846,7 +846,8 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
   // open_jaw 23, eyelids 91-109, yaw 1285, roll 402. Since the pose left 29 out (and
   // weighs the outer eye corners' height less) and the brows stopped lifting the skin
   // beside the eye corners: r 0.965-1.000, RMS 15-42, open_jaw 24, eyelids 92-93, yaw
-  // 1305, roll 288. The bars stay as they were set; the second loop covers the other
+  // 1305, roll 288. Since the chin came forward (mesh template version 4): r 0.968-1.000,
+  // RMS 15-49, open_jaw 29, eyelids 94-105, yaw 1434, roll 308. The bars stay as they were set; the second loop covers the other
   // observable FAPs.
   const Bar bars[] = {{3, 80, 0.75},      // open_jaw: 48.0, slope 0.91
                       {31, 45, 0.75},     // raise_l_i_eyebrow: 24.0, 0.82
@@ -972,28 +973,28 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
   //    only, wrinkle-region SSIM 0.7127 -> 0.7028, PSNR 21.89 -> 21.46 dB), so it keeps
   //    the 15 px window.
   const Bar bars[] = {{3, 30, 0.75},          // open_jaw: 18.5, r 0.994, slope 0.92
-                      {4, 85, 0.4, 0.8},      // lower_t_midlip: 49.3, r 0.889, 0.49
-                      {51, 50, 0.55},         // lower_t_midlip_o: 31.8, r 0.992, 0.62
-                      {5, 100, 0.4, 0.75},    // raise_b_midlip: 66.6, r 0.828, 0.53
+                      {4, 85, 0.4, 0.8},      // lower_t_midlip: 50.0, r 0.886, 0.48
+                      {51, 50, 0.55},         // lower_t_midlip_o: 32.7, r 0.992, 0.61
+                      {5, 100, 0.4, 0.75},    // raise_b_midlip: 66.6, r 0.829, 0.53
                       {52, 85, 0.45},         // raise_b_midlip_o: 47.7, r 0.923, 0.62 (0.84 before the lip points held closer to dlib)
-                      {8, 65, 0.4, 0.75},     // lower_t_lip_lm: 37.4, r 0.848, 0.51
-                      {55, 50, 0.55},         // lower_t_lip_lm_o: 29.5, r 0.972, 0.65
+                      {8, 65, 0.4, 0.75},     // lower_t_lip_lm: 37.4, r 0.851, 0.51
+                      {55, 50, 0.55},         // lower_t_lip_lm_o: 29.7, r 0.975, 0.65
                       {9, 100, 0.2, 0.65},    // lower_t_lip_rm: 57.1, r 0.767, 0.32
-                      {56, 50, 0.5},          // lower_t_lip_rm_o: 27.5, r 0.985, 0.63
-                      {10, 110, 0.35, 0.6},   // raise_b_lip_lm: 61.1, r 0.740, 0.54
-                      {57, 35, 0.7},          // raise_b_lip_lm_o: 22.8, r 0.987, 0.78
-                      {11, 85, 0.55, 0.7},    // raise_b_lip_rm: 55.8, r 0.779, 0.70
-                      {58, 30, 0.75},         // raise_b_lip_rm_o: 17.7, r 0.995, 0.81
-                      {15, 20, 0.75},         // shift_jaw: 9.9, r 0.985, 0.95
+                      {56, 50, 0.5},          // lower_t_lip_rm_o: 27.4, r 0.978, 0.64
+                      {10, 110, 0.35, 0.6},   // raise_b_lip_lm: 61.2, r 0.740, 0.53
+                      {57, 35, 0.7},          // raise_b_lip_lm_o: 25.7, r 0.987, 0.80
+                      {11, 85, 0.55, 0.7},    // raise_b_lip_rm: 56.1, r 0.774, 0.70
+                      {58, 30, 0.75},         // raise_b_lip_rm_o: 18.6, r 0.995, 0.80
+                      {15, 20, 0.75},         // shift_jaw: 6.9, r 0.994, 0.92
                       {21, 120, 0.2},         // close_b_l_eyelid: 71.9, r 0.915, 0.29
                       {22, 120, 0.2},         // close_b_r_eyelid: 69.8, r 0.944, 0.34
-                      {35, 40, 0.65},         // raise_l_o_eyebrow: 21.4, r 0.999, 0.80
-                      {36, 35, 0.75},         // raise_r_o_eyebrow: 19.8, r 0.999, 0.81
-                      {37, 30, 0.6},          // squeeze_l_eyebrow: 17.3, r 1.000, 0.70
-                      {38, 30, 0.6},          // squeeze_r_eyebrow: 14.5, r 1.000, 0.75
-                      {61, 45, 0.3},          // stretch_l_nose: 25.3, r 0.986, 0.39
-                      {62, 50, 0.2},          // stretch_r_nose: 29.6, r 0.981, 0.28
-                      {63, 35, 0.45},         // raise_nose: 17.3, r 0.999, 0.59
+                      {35, 40, 0.65},         // raise_l_o_eyebrow: 19.9, r 0.999, 0.81
+                      {36, 35, 0.75},         // raise_r_o_eyebrow: 17.9, r 0.999, 0.83
+                      {37, 30, 0.6},          // squeeze_l_eyebrow: 17.2, r 1.000, 0.70
+                      {38, 30, 0.6},          // squeeze_r_eyebrow: 14.5, r 0.999, 0.75
+                      {61, 45, 0.3},          // stretch_l_nose: 25.9, r 0.988, 0.37
+                      {62, 50, 0.2},          // stretch_r_nose: 28.8, r 0.987, 0.30
+                      {63, 35, 0.45},         // raise_nose: 16.8, r 0.999, 0.60
                       {64, 35, 0.45}};        // bend_nose: 17.1, r 0.989, 0.60
   expect_recovered(s, back, bars, "closed loop 2");
   if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
@@ -1011,15 +1012,16 @@ TEST(ClosedLoop, HeadPitchIsRecovered) {
   fap::Stream back;
   render_and_track(s, d, back);
   if (HasFatalFailure()) return;
-  // Pitch: RMS 1169 units (0.67 degrees), r 0.999, slope 0.84. The jaw only guards against
-  // a regression (measured RMS 173, r 0.457, slope 0.57; 163, 0.509, 0.63 before the renderer's teeth
-  // were fixed to the head and the jaw): the stabilisation holds pitch at
-  // 0 (encode_track: its 2D estimate is noisy and the template puts the chin at depth 0),
-  // so a nod moves the chin against the rigid points and reads as jaw motion. Stabilising
-  // with the fitted pitch reads the jaw here at r 0.85 but costs the other files' jaw
-  // (first loop open_jaw RMS 26 -> 36, second 17 -> 52) and lips.
-  const Bar bars[] = {{48, 2500, 0.75},          // head_pitch
-                      {3, 230, 0.45, 0.4}};      // open_jaw under the nod
+  // Pitch: RMS 1335 units (0.76 degrees), r 0.999, slope 0.81. The jaw under the nod only
+  // guards against a regression (measured RMS 78.7, r 0.848, slope 0.82): the stabilisation
+  // holds pitch at 0 (encode_track), so a nod still moves the chin (depth 0.5 IOD) against
+  // the rigid points (0.72 on average) and reads as jaw motion. It read r 0.48 (RMS 166)
+  // while the renderer's chin sat on the head's back plane (mesh template version 3: depth
+  // 0). Stabilising with the fitted pitch reads it at r 0.974 (RMS 33.8), and franck's
+  // open_jaw vs lip gap at 0.950, but franck's tracked FAPs reproduce his real frames worse
+  // (wrinkle-region SSIM 0.7729 -> 0.7613, geometry only).
+  const Bar bars[] = {{48, 2500, 0.75},     // head_pitch
+                      {3, 140, 0.7, 0.8}};  // open_jaw under the nod
   expect_recovered(s, back, bars, "closed loop 3");
   if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
 }
