@@ -1060,10 +1060,10 @@ Encoded encode_track(const Track& track, int64_t neutral, bool round) {
       // loop stretch_l_cornerlip_o r 0.87 with the similarity alone, 0.97 this way). Pitch is
       // held at 0 for this (a second fit): its 2D estimate moves with the expression (on a
       // still head the nose FAPs alone read pitch RMS 750 units), and undoing it put that on
-      // every point in front of or behind the rigid points. franck's tracked FAPs then
-      // reproduced his real frames worse (wrinkle-region SSIM 0.7729 -> 0.7613, geometry
-      // only), though the jaw under a nod read better (third closed loop open_jaw r 0.85 ->
-      // 0.97, franck open_jaw vs lip gap 0.935 -> 0.950).
+      // every point in front of or behind the rigid points. With the renderer's chin at depth
+      // 0.5, franck's tracked FAPs then reproduced his real frames worse (wrinkle-region SSIM
+      // 0.7729 -> 0.7613, geometry only), though the jaw under a nod read better (third
+      // closed loop open_jaw r 0.85 -> 0.97, franck open_jaw vs lip gap 0.935 -> 0.950).
       const RelativePose turn = pose->fit(f.landmarks, false);
       fap::FeaturePoints cur = feature_points_from_landmarks(pose->stabilise(f.landmarks, turn));
       const fap::Frame first = fap::encode_displacements(nfp, cur, out.fapu, eo);

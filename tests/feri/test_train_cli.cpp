@@ -162,8 +162,8 @@ TEST_F(TrainCli, DefaultModelIsTrainedOnFirstUseAndCached) {
     EXPECT_EQ(e.path().filename().string().find(".part"), std::string::npos) << "left behind: " << e.path();
 
   // The realism check on held-out frames: the wrinkles bring the render closer to
-  // the real frames in the wrinkle region. Measured on 950:2000 every 25th: SSIM 0.7663 ->
-  // 0.7735 (+0.0072); it was -0.004 when the neutral frame was
+  // the real frames in the wrinkle region. Measured on 950:2000 every 25th: SSIM 0.7745 ->
+  // 0.7814 (+0.0069); it was -0.004 when the neutral frame was
   // chosen in the first 5 s, where franck smiles (the model's reference then was a smile).
 #if defined(__SANITIZE_ADDRESS__)
   // A quality figure, not a memory check (eval runs under the sanitizers in the CLI test
@@ -177,8 +177,9 @@ TEST_F(TrainCli, DefaultModelIsTrainedOnFirstUseAndCached) {
   ASSERT_NE(mean_row, std::string::npos) << out();
   std::printf("%s", out().substr(mean_row).c_str());
   // And the geometry alone, the tracker's fidelity on a real video: the performer's neutral
-  // frame animated by his tracked FAPs against his real frames. 0.766 measured; the tracker
-  // of 9c5c3e0 (pose points and the nose's flow window tuned on the closed loops) read 0.725.
+  // frame animated by his tracked FAPs against his real frames. 0.7745 measured (0.7663
+  // while the renderer's chin sat at depth 0, mesh template version 3); the tracker of
+  // 9c5c3e0 (pose points and the nose's flow window tuned on the closed loops) read 0.725.
   // The mean row: "mean", then SSIM without and with wrinkles, then the PSNRs.
   std::istringstream row(out().substr(mean_row));
   std::string label;

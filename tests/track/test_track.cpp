@@ -846,8 +846,8 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
   // open_jaw 23, eyelids 91-109, yaw 1285, roll 402. Since the pose left 29 out (and
   // weighs the outer eye corners' height less) and the brows stopped lifting the skin
   // beside the eye corners: r 0.965-1.000, RMS 15-42, open_jaw 24, eyelids 92-93, yaw
-  // 1305, roll 288. Since the chin came forward (mesh template version 4): r 0.968-1.000,
-  // RMS 15-49, open_jaw 29, eyelids 94-105, yaw 1434, roll 308. The bars stay as they were set; the second loop covers the other
+  // 1305, roll 288. Since the chin came forward (mesh template version 4): r 0.967-1.000,
+  // RMS 14-47, open_jaw 29, eyelids 94-103, yaw 1474, roll 330. The bars stay as they were set; the second loop covers the other
   // observable FAPs.
   const Bar bars[] = {{3, 80, 0.75},      // open_jaw: 48.0, slope 0.91
                       {31, 45, 0.75},     // raise_l_i_eyebrow: 24.0, 0.82
@@ -985,7 +985,7 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
                       {57, 35, 0.7},          // raise_b_lip_lm_o: 25.7, r 0.987, 0.80
                       {11, 85, 0.55, 0.7},    // raise_b_lip_rm: 56.1, r 0.774, 0.70
                       {58, 30, 0.75},         // raise_b_lip_rm_o: 18.6, r 0.995, 0.80
-                      {15, 20, 0.75},         // shift_jaw: 6.9, r 0.994, 0.92
+                      {15, 20, 0.75},         // shift_jaw: 6.6, r 0.996, 0.91
                       {21, 120, 0.2},         // close_b_l_eyelid: 71.9, r 0.915, 0.29
                       {22, 120, 0.2},         // close_b_r_eyelid: 69.8, r 0.944, 0.34
                       {35, 40, 0.65},         // raise_l_o_eyebrow: 19.9, r 0.999, 0.81
@@ -1012,16 +1012,16 @@ TEST(ClosedLoop, HeadPitchIsRecovered) {
   fap::Stream back;
   render_and_track(s, d, back);
   if (HasFatalFailure()) return;
-  // Pitch: RMS 1335 units (0.76 degrees), r 0.999, slope 0.81. The jaw under the nod only
-  // guards against a regression (measured RMS 78.7, r 0.848, slope 0.82): the stabilisation
-  // holds pitch at 0 (encode_track), so a nod still moves the chin (depth 0.5 IOD) against
-  // the rigid points (0.72 on average) and reads as jaw motion. It read r 0.48 (RMS 166)
-  // while the renderer's chin sat on the head's back plane (mesh template version 3: depth
-  // 0). Stabilising with the fitted pitch reads it at r 0.974 (RMS 33.8), and franck's
-  // open_jaw vs lip gap at 0.950, but franck's tracked FAPs reproduce his real frames worse
-  // (wrinkle-region SSIM 0.7729 -> 0.7613, geometry only).
-  const Bar bars[] = {{48, 2500, 0.75},     // head_pitch
-                      {3, 140, 0.7, 0.8}};  // open_jaw under the nod
+  // Pitch: RMS 1300 units (0.74 degrees), r 0.999, slope 0.82. The jaw under the nod: RMS
+  // 55.2, r 0.926, slope 0.85. The stabilisation holds pitch at 0 (encode_track), so what
+  // remains is the chin's parallax against the rigid points (depths 0.65 and 0.72 IOD on
+  // average). It read r 0.48 (RMS 166) while the renderer's chin sat on the head's back
+  // plane (mesh template version 3: depth 0). Stabilising with the fitted pitch reads it
+  // at r 0.97, and franck's open_jaw vs lip gap at 0.950 instead of 0.935, but franck's
+  // tracked FAPs reproduce his real frames worse (wrinkle-region SSIM 0.7729 -> 0.7613,
+  // geometry only, with the chin at 0.5).
+  const Bar bars[] = {{48, 2500, 0.75},  // head_pitch
+                      {3, 100, 0.75}};   // open_jaw under the nod
   expect_recovered(s, back, bars, "closed loop 3");
   if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
 }
