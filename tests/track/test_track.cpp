@@ -847,8 +847,8 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
   // weighs the outer eye corners' height less) and the brows stopped lifting the skin
   // beside the eye corners: r 0.965-1.000, RMS 15-42, open_jaw 24, eyelids 92-93, yaw
   // 1305, roll 288. Since the chin came forward (mesh template version 4): r 0.967-1.000,
-  // RMS 14-47, open_jaw 29, eyelids 94-103, yaw 1474, roll 330. The bars stay as they were set; the second loop covers the other
-  // observable FAPs.
+  // RMS 14-47, open_jaw 29, eyelids 94-103, yaw 1474, roll 330. The bars stay as they were
+  // set; the second loop covers the other observable FAPs.
   const Bar bars[] = {{3, 80, 0.75},      // open_jaw: 48.0, slope 0.91
                       {31, 45, 0.75},     // raise_l_i_eyebrow: 24.0, 0.82
                       {32, 45, 0.75},     // raise_r_i_eyebrow: 24.0, 0.83
@@ -976,7 +976,7 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
                       {4, 85, 0.4, 0.8},      // lower_t_midlip: 50.0, r 0.886, 0.48
                       {51, 50, 0.55},         // lower_t_midlip_o: 32.7, r 0.992, 0.61
                       {5, 100, 0.4, 0.75},    // raise_b_midlip: 66.6, r 0.829, 0.53
-                      {52, 85, 0.45},         // raise_b_midlip_o: 47.7, r 0.923, 0.62 (0.84 before the lip points held closer to dlib)
+                      {52, 85, 0.45},         // raise_b_midlip_o: 47.7, r 0.923, 0.62 (r 0.84 at the 0.1 tolerance)
                       {8, 65, 0.4, 0.75},     // lower_t_lip_lm: 37.4, r 0.851, 0.51
                       {55, 50, 0.55},         // lower_t_lip_lm_o: 29.7, r 0.975, 0.65
                       {9, 100, 0.2, 0.65},    // lower_t_lip_rm: 57.1, r 0.767, 0.32
