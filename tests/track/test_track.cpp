@@ -4,7 +4,11 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
+#include <cctype>
+#include <bitset>
 #include <cmath>
+#include <map>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -1024,4 +1028,78 @@ TEST(ClosedLoop, HeadPitchIsRecovered) {
                       {3, 100, 0.75}};   // open_jaw under the nod
   expect_recovered(s, back, bars, "closed loop 3");
   if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
+}
+
+// Other tools' FAP files (../shared/conformance/fap, when present) through the same loop:
+// real expression and speech streams, faster and less regular than the sinusoids above (the
+// jaw of xface's anger opens 25 -> 314 units in two frames). Files of at least 25 frames
+// per second and 40 frames; FAPs that the file moves (standard deviation at least 20 units)
+// and the tracker observes. Each FAP's r is printed; the guards hold what is measured
+// (regression guards, not the bar), see the figures below.
+TEST(ClosedLoop, OtherToolsFapFiles) {
+  if (std::string why; !closed_loop_available(why)) GTEST_SKIP() << why;
+  const fs::path shared = fs::path(FERI_SHARED_DIR) / "conformance" / "fap";
+  if (!fs::is_directory(shared))
+    GTEST_SKIP() << shared << " is absent (no ../shared on this machine): other tools' FAP files skipped";
+  const std::bitset<fap::kNumFaps> obs = feri::observable_faps();
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(shared))
+    if (e.path().extension() == ".fap") files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  int looped = 0;
+  std::map<int, std::vector<double>> rs;  // FAP -> r per file
+  for (const fs::path& p : files) {
+    fap::Stream s;
+    try {
+      s = fap::read_stream(p.string());
+    } catch (const std::exception&) {
+      continue;  // the conformance set may hold files that are meant to be refused
+    }
+    if (s.header.rate.num < 25 * s.header.rate.den || s.frames.size() < 40) continue;
+    std::string name = p.stem().string();  // a directory name the commands need not quote
+    for (char& c : name)
+      if (!std::isalnum(static_cast<unsigned char>(c))) c = '-';
+    const fs::path d = temp_dir() / ("other-" + name);
+    fap::Stream back;
+    render_and_track(s, d, back);
+    if (HasFatalFailure()) return;
+    ++looped;
+    std::string line = p.filename().string() + ":";
+    for (int k = 1; k <= fap::kNumFaps; ++k) {
+      if (!obs.test(size_t(k - 1)) || (k >= 48 && k <= 50)) continue;
+      std::vector<double> a, b;
+      for (size_t i = 0; i < s.frames.size(); ++i)
+        if (s.frames[i].has(k) && back.frames[i].has(k)) a.push_back(s.frames[i].value(k)), b.push_back(back.frames[i].value(k));
+      if (a.size() < s.frames.size() / 2) continue;
+      const double m = std::accumulate(a.begin(), a.end(), 0.0) / double(a.size());
+      double v = 0;
+      for (double x : a) v += (x - m) * (x - m);
+      if (std::sqrt(v / double(a.size())) < 20) continue;
+      const double r = correlation(a, b);
+      rs[k].push_back(r);
+      char buf[32];
+      std::snprintf(buf, sizeof buf, " %d:%.2f", k, r);
+      line += buf;
+    }
+    std::printf("other tools' FAP file %s\n", line.c_str());
+    if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
+  }
+  if (looped == 0) GTEST_SKIP() << shared << " has no FAP file of 25 frames/s and 40 frames";
+  // Measured on xface's four files (least r over the files that move the FAP): open_jaw
+  // 0.91, the upper inner lip 0.82-0.87, the upper lids 0.85, the brows 0.99-1.00, the lip
+  // corners' raise 0.77-0.98. The guards sit 0.05-0.1 below. The rest is short of them: the
+  // lower lip most (inner 5, 10, 11: 0.27-0.32; outer 52, 57, 58: -0.19-0.22). On a lower lip
+  // pulled 18 px down in two frames (anger, frames 22-24) the flow fails its check and dlib's
+  // landmark follows 6 px of it. Without the smoothing the jaw reads 0.99 there, but the
+  // slow lips lose as much (the one-euro filter's cutoff is a trade between the two).
+  const std::map<int, double> guards = {{3, 0.85},  {4, 0.75},  {8, 0.8},   {9, 0.75},  {19, 0.8}, {20, 0.8},
+                                        {31, 0.95}, {32, 0.95}, {33, 0.95}, {34, 0.95}, {37, 0.95}, {38, 0.95},
+                                        {59, 0.9},  {60, 0.7}};
+  for (const auto& [k, v] : rs) {
+    const double least = *std::min_element(v.begin(), v.end());
+    std::printf("other tools' FAP files, FAP %d (%s): least r %.2f over %zu files\n", k, fap::fap_info(k).name, least, v.size());
+    if (auto g = guards.find(k); g != guards.end()) {
+      EXPECT_GE(least, g->second) << "FAP " << k << " " << fap::fap_info(k).name;
+    }
+  }
 }
