@@ -5,13 +5,13 @@
 #include <sys/wait.h>
 
 #include <algorithm>
-#include <cctype>
 #include <bitset>
+#include <cctype>
 #include <cmath>
-#include <map>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <numeric>
@@ -1066,7 +1066,7 @@ TEST(ClosedLoop, OtherToolsFapFiles) {
     ++looped;
     std::string line = p.filename().string() + ":";
     for (int k = 1; k <= fap::kNumFaps; ++k) {
-      if (!obs.test(size_t(k - 1)) || (k >= 48 && k <= 50)) continue;
+      if (!obs.test(size_t(k - 1))) continue;
       std::vector<double> a, b;
       for (size_t i = 0; i < s.frames.size(); ++i)
         if (s.frames[i].has(k) && back.frames[i].has(k)) a.push_back(s.frames[i].value(k)), b.push_back(back.frames[i].value(k));
@@ -1087,14 +1087,16 @@ TEST(ClosedLoop, OtherToolsFapFiles) {
   if (looped == 0) GTEST_SKIP() << shared << " has no FAP file of 25 frames/s and 40 frames";
   // Measured on xface's four files (least r over the files that move the FAP): open_jaw
   // 0.91, the upper inner lip 0.82-0.87, the upper lids 0.85, the brows 0.99-1.00, the lip
-  // corners' raise 0.77-0.98. The guards sit 0.05-0.1 below. The rest is short of them: the
+  // corners' raise 0.77-0.98; the head (every file turns it) roll 1.00, yaw 0.91, pitch 0.62
+  // (a nod is 2 px of differential motion per 0.1 rad, see encode_track). The guards sit
+  // 0.05-0.1 below. The rest is short of them: the
   // lower lip most (inner 5, 10, 11: 0.27-0.32; outer 52, 57, 58: -0.19-0.22). On a lower lip
   // pulled 18 px down in two frames (anger, frames 22-24) the flow fails its check and dlib's
   // landmark follows 6 px of it. Without the smoothing the jaw reads 0.99 there, but the
-  // slow lips lose as much (the one-euro filter's cutoff is a trade between the two).
+  // upper inner lips lose 0.07-0.13 (the one-euro filter's cutoff trades the one for the other).
   const std::map<int, double> guards = {{3, 0.85},  {4, 0.75},  {8, 0.8},   {9, 0.75},  {19, 0.8}, {20, 0.8},
                                         {31, 0.95}, {32, 0.95}, {33, 0.95}, {34, 0.95}, {37, 0.95}, {38, 0.95},
-                                        {59, 0.9},  {60, 0.7}};
+                                        {48, 0.55}, {49, 0.85}, {50, 0.95}, {59, 0.9},  {60, 0.7}};
   for (const auto& [k, v] : rs) {
     const double least = *std::min_element(v.begin(), v.end());
     std::printf("other tools' FAP files, FAP %d (%s): least r %.2f over %zu files\n", k, fap::fap_info(k).name, least, v.size());
