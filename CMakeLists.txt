@@ -30,9 +30,10 @@ endif()
 find_package(Threads REQUIRED)
 
 add_subdirectory(fap)
+# The fuzz build has the libraries whose parsers it fuzzes, not the command.
+add_subdirectory(render)
+add_subdirectory(feri)
 if(NOT FERI_FUZZ)
-  add_subdirectory(render)
-  add_subdirectory(feri)
   add_subdirectory(tools)
 endif()
 if(FERI_TESTS OR FERI_FUZZ)

@@ -60,11 +60,6 @@ namespace {
 
 constexpr char kMagic[8] = {'F', 'E', 'R', 'I', 'M', 'D', 'L', '\n'};
 
-uint64_t fnv1a(const char* p, size_t n) {
-  uint64_t h = 0xcbf29ce484222325ull;
-  for (size_t i = 0; i < n; ++i) h = (h ^ uint8_t(p[i])) * 0x100000001b3ull;
-  return h;
-}
 
 template <class T>
 void put(std::string& s, const T& v) {
@@ -91,6 +86,11 @@ struct Cursor {
     pos += sizeof v;
     return v;
   }
+  // Before anything is allocated for a count read from the header: a header that declares
+  // more than the data holds is a truncated file, not an allocation of its size.
+  void fits(size_t n, size_t each, const char* what) const {
+    if (n > (b.size() - pos) / each) fail(std::string("truncated model file (") + what + ")");
+  }
   template <class T>
   void get_array(T* p, size_t n, const char* what) {
     if (n > (b.size() - pos) / sizeof(T)) fail(std::string("truncated model file (") + what + ")");
@@ -109,6 +109,12 @@ std::string now_iso() {
 }
 
 }  // namespace
+
+uint64_t model_checksum(std::string_view bytes) {
+  uint64_t h = 0xcbf29ce484222325ull;  // FNV-1a 64
+  for (char c : bytes) h = (h ^ uint8_t(c)) * 0x100000001b3ull;
+  return h;
+}
 
 std::string serialise_model(const WrinkleModel& m) {
   using nlohmann::json;
@@ -161,7 +167,7 @@ std::string serialise_model(const WrinkleModel& m) {
   out += header;
   put(out, uint64_t(blob.size()));
   out += blob;
-  put(out, fnv1a(out.data(), out.size()));
+  put(out, model_checksum(out));
   return out;
 }
 
@@ -184,7 +190,7 @@ WrinkleModel parse_model(std::string_view b, const std::string& name) {
   c.pos += bl;
   const uint64_t sum = c.get<uint64_t>("checksum");
   if (c.pos != b.size()) c.fail(std::to_string(b.size() - c.pos) + " unexpected bytes after the checksum");
-  if (sum != fnv1a(b.data(), c.pos - sizeof sum)) c.fail("corrupted model file (checksum mismatch)");
+  if (sum != model_checksum(b.substr(0, c.pos - sizeof sum))) c.fail("corrupted model file (checksum mismatch)");
 
   WrinkleModel m;
   try {
@@ -224,28 +230,34 @@ WrinkleModel parse_model(std::string_view b, const std::string& name) {
     i.created = t.at("created");
 
     Cursor d{b.substr(0, blob_start + bl), blob_start, name};
+    d.fits(nv, 2 * sizeof(float), "mesh");
     m.mesh.resize(nv);
     for (cv::Point2f& p : m.mesh) {
       p.x = d.get<float>("mesh");
       p.y = d.get<float>("mesh");
     }
+    d.fits(nt, sizeof(render::Tri), "triangles");
     m.triangles.resize(nt);
     for (render::Tri& tr : m.triangles) {
       d.get_array(tr.data(), 3, "triangles");
       for (int v : tr)
         if (v < 0 || size_t(v) >= nv) c.fail("a triangle's vertex index is out of range");
     }
+    d.fits(np, sizeof(int), "pixels");
     m.pixels.resize(np);
     d.get_array(m.pixels.data(), np, "pixels");
     for (int p : m.pixels)
       if (p < 0 || p >= m.canonical.area()) c.fail("a pixel index is out of range");
+    d.fits(np, sizeof(float), "mean FERI");
     m.mean.resize(Eigen::Index(np));
     d.get_array(m.mean.data(), np, "mean FERI");
+    d.fits(np * size_t(k), sizeof(float), "eigen FERIs");
     m.basis.resize(Eigen::Index(np), k);
     d.get_array(m.basis.data(), np * size_t(k), "eigen FERIs");
     m.variances.resize(k);
     d.get_array(m.variances.data(), size_t(k), "variances");
     m.svr.dims = dims;
+    d.fits(size_t(nsv), size_t(dims) * sizeof(float), "support vectors");
     m.svr.sv.resize(nsv, dims);
     d.get_array(m.svr.sv.data(), size_t(nsv) * size_t(dims), "support vectors");
     for (const json& cj : comps) {
@@ -258,6 +270,7 @@ WrinkleModel parse_model(std::string_view b, const std::string& name) {
       s.train_rmse = cj.at("train_rmse");
       const size_t ns = cj.at("support");
       if (ns > size_t(nsv)) c.fail("an SVR has more support vectors than the file holds");
+      d.fits(ns, sizeof(int) + sizeof(float), "SVR support");
       s.sv.resize(ns);
       s.alpha.resize(ns);
       d.get_array(s.sv.data(), ns, "SVR support indices");

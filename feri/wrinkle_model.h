@@ -77,6 +77,8 @@ struct WrinkleModel {
 };
 
 std::string serialise_model(const WrinkleModel& m);
+// The checksum a model file ends with (FNV-1a 64), of every byte before it.
+uint64_t model_checksum(std::string_view bytes);
 // `name` names the file in errors. Throws ModelError for a wrong magic, an unknown version,
 // a truncated or corrupted file (checksum), or inconsistent sizes.
 WrinkleModel parse_model(std::string_view bytes, const std::string& name);

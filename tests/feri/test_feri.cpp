@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
+#include <nlohmann/json.hpp>
 #include <numbers>
 #include <opencv2/imgproc.hpp>
 #include <cstdlib>
@@ -535,6 +537,28 @@ TEST(ModelFile, CorruptedAndTruncatedAreClearErrors) {
   }
   EXPECT_NE(message("hello").find("magic"), std::string::npos);
   EXPECT_THROW(load_model("/nonexistent/model.feri"), ModelError);
+
+  // A header that declares more than the data holds, with a valid checksum (a buggy writer,
+  // a crafted file): a clear error, not an allocation of what it declares.
+  auto with_header = [&](const char* key, int64_t value) {
+    uint64_t hl;
+    std::memcpy(&hl, good.data() + 12, sizeof hl);
+    nlohmann::json h = nlohmann::json::parse(good.substr(20, hl));
+    h[key] = value;
+    const std::string text = h.dump();
+    std::string out = good.substr(0, 12);
+    const uint64_t n = text.size();
+    out.append(reinterpret_cast<const char*>(&n), sizeof n);
+    out += text;
+    out += good.substr(20 + hl, good.size() - 8 - (20 + hl));
+    const uint64_t sum = model_checksum(out);
+    out.append(reinterpret_cast<const char*>(&sum), sizeof sum);
+    return out;
+  };
+  for (const char* key : {"vertices", "triangles", "pixels", "support_vectors"}) {
+    const std::string msg = message(with_header(key, int64_t(1) << 40));
+    EXPECT_TRUE(msg.find("truncated") != std::string::npos || msg.find("inconsistent") != std::string::npos) << key << ": " << msg;
+  }
 }
 
 }  // namespace
