@@ -60,7 +60,6 @@ namespace {
 
 constexpr char kMagic[8] = {'F', 'E', 'R', 'I', 'M', 'D', 'L', '\n'};
 
-
 template <class T>
 void put(std::string& s, const T& v) {
   s.append(reinterpret_cast<const char*>(&v), sizeof v);
