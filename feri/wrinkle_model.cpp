@@ -92,7 +92,7 @@ struct Cursor {
   }
   template <class T>
   void get_array(T* p, size_t n, const char* what) {
-    if (n > (b.size() - pos) / sizeof(T)) fail(std::string("truncated model file (") + what + ")");
+    fits(n, sizeof(T), what);
     if (n == 0) return;  // p may be null (an empty vector's data()), which memcpy must not get
     std::memcpy(p, b.data() + pos, n * sizeof(T));
     pos += n * sizeof(T);

@@ -540,6 +540,8 @@ TEST(ModelFile, CorruptedAndTruncatedAreClearErrors) {
 
   // A header that declares more than the data holds, with a valid checksum (a buggy writer,
   // a crafted file): a clear error, not an allocation of what it declares.
+  // The layout (spec/feri-model.md): magic (8), version (4), header length (8), header,
+  // data length and data, checksum (8).
   auto with_header = [&](const char* key, int64_t value) {
     uint64_t hl;
     std::memcpy(&hl, good.data() + 12, sizeof hl);

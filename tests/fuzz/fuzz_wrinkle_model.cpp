@@ -1,7 +1,7 @@
 // libFuzzer target for the wrinkle model reader (feri/wrinkle_model.h: parse_model): any
 // input must either parse or raise ModelError; what parses must serialise and parse back
-// to the same bytes. An input that starts like a model file is tried a second time with its
-// checksum recomputed, so that the mutations reach the header and the data instead of
+// to the same bytes. Each input is tried a second time with its last 8 bytes replaced by
+// the checksum of the rest, so that the mutations reach the header and the data instead of
 // stopping at the checksum.
 #include <cstdint>
 #include <cstdio>
@@ -40,7 +40,7 @@ void check(const std::string& bytes) {
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   std::string bytes(reinterpret_cast<const char*>(data), size);
   check(bytes);
-  if (size >= 16 && bytes.compare(0, 8, "FERIMDL\n") == 0) {
+  if (size >= 16) {
     const uint64_t sum = feri::model_checksum(std::string_view(bytes).substr(0, size - 8));
     std::memcpy(bytes.data() + size - 8, &sum, sizeof sum);
     check(bytes);
