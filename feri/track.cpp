@@ -369,6 +369,10 @@ struct Tracker::Impl {
   float box_s = 0;
   double iod_ref = 1;              // filter units
   std::vector<OneEuroFilter> filters;
+  // The key frame: the pyramid and the landmarks of the frame the face was last detected
+  // on (flow_from_key_frame).
+  std::vector<cv::Mat> key_pyr;
+  std::vector<cv::Point2f> key_lm;
   int64_t frame = 0, since_verify = 0, since_predict = 0;
   int64_t detections = 0, predictions = 0;
   cv::Mat rvec, tvec;
@@ -387,6 +391,7 @@ struct Tracker::Impl {
   // stretch r 0.98 -> 0.76.)
   static bool dlib_leads(size_t i) { return (i >= 61 && i <= 63) || (i >= 65 && i <= 67); }
   static bool outer_lip_between_corners(size_t i) { return (i >= 49 && i <= 53) || (i >= 55 && i <= 59); }
+  static bool upper_outer_lip(size_t i) { return i >= 49 && i <= 53; }
 
   // dlib's landmarks in `box` (stable: LandmarkDetector::stable_landmarks), the
   // inner lips refined on the picture.
@@ -534,6 +539,7 @@ struct Tracker::Impl {
       for (size_t i = 0; i < nl; ++i)
         if (status[i] && bst[i]) r.fb[i] = float(norm(back[i] - from_lm[i]));
     }
+    flow_from_key_frame(r, status);
     r.dense.assign(next.begin() + long(nl), next.end());
     r.dense_ok.assign(status.begin() + long(nl), status.end());
     if (!r.lost) {
@@ -565,6 +571,38 @@ struct Tracker::Impl {
     if (norm(c - f.box_c) > 0.15 * side || std::abs(std::log(side / std::max(1e-3f, f.box_s))) > 0.15) {
       f.box_c = c;
       f.box_s = side;
+    }
+  }
+
+  // The upper outer lip (49-53) also flows from the key frame, starting where the flow
+  // from the previous frame put it: where that flow passes the forward-backward check and
+  // lands within 0.1 IOD, it takes the place of the frame-to-frame flow, which adds a little
+  // error at every frame. On other tools' real streams (ClosedLoop.OtherToolsFapFiles) that
+  // error had carried the upper lip away within seconds: FAP 51's least r 0.16, now 0.89;
+  // 55 / 56, 0.44 / 0.21, now 0.83 / 0.88 (second closed loop 0.992 / 0.975 / 0.978, now
+  // 0.995 / 0.991 / 0.979). Only the upper lip, whose texture keeps its look as it moves:
+  // the lower lip stretches over the teeth as it opens, and its flow from the key frame
+  // then passes the check at the wrong place (xface joy FAP 57 r 0.36 -> -0.05); a real
+  // face's lip corners fold as they stretch (with them, franck's tracked FAPs reproduced his
+  // frames worse: feri eval, geometry only, SSIM 0.7259 -> 0.7228; 0.7267 with the upper
+  // lip alone). One pyramid level: the starting point is close.
+  void flow_from_key_frame(Flow& r, const std::vector<uchar>& status) const {
+    if (key_pyr.empty() || key_lm.size() != r.flow.size()) return;
+    const double iod = std::max(1e-3, inter_ocular(r.flow));
+    std::vector<size_t> idx;
+    std::vector<cv::Point2f> from, to;
+    for (size_t i = 0; i < r.flow.size(); ++i)
+      if (upper_outer_lip(i) && status[i]) idx.push_back(i), from.push_back(key_lm[i]), to.push_back(r.flow[i]);
+    if (idx.empty()) return;
+    const cv::Size win(opt.flow_window, opt.flow_window);
+    std::vector<uchar> st, back_st;
+    std::vector<float> err;
+    cv::calcOpticalFlowPyrLK(key_pyr, r.pyr, from, to, st, err, win, 1, kTerm, cv::OPTFLOW_USE_INITIAL_FLOW);
+    std::vector<cv::Point2f> back = from;
+    cv::calcOpticalFlowPyrLK(r.pyr, key_pyr, to, back, back_st, err, win, 1, kTerm, cv::OPTFLOW_USE_INITIAL_FLOW);
+    for (size_t k = 0; k < idx.size(); ++k) {
+      cv::Point2f& p = r.flow[idx[k]];
+      if (st[k] && back_st[k] && norm(back[k] - from[k]) < opt.fb_limit * iod && norm(to[k] - p) < 0.1 * iod) p = to[k];
     }
   }
 
@@ -628,6 +666,8 @@ struct Tracker::Impl {
         ++frame;
         return out;
       }
+      key_pyr = f.pyr;
+      key_lm = lm;
     }
     out.found = true;
     out.unsmoothed = lm;

@@ -978,13 +978,13 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
   //    the 15 px window.
   const Bar bars[] = {{3, 30, 0.75},          // open_jaw: 18.5, r 0.994, slope 0.92
                       {4, 85, 0.4, 0.8},      // lower_t_midlip: 50.0, r 0.886, 0.48
-                      {51, 50, 0.55},         // lower_t_midlip_o: 32.7, r 0.992, 0.61
+                      {51, 50, 0.55},         // lower_t_midlip_o: 31.3, r 0.995, 0.62
                       {5, 100, 0.4, 0.75},    // raise_b_midlip: 66.6, r 0.829, 0.53
                       {52, 85, 0.45},         // raise_b_midlip_o: 47.7, r 0.923, 0.62 (r 0.84 at the 0.1 tolerance)
                       {8, 65, 0.4, 0.75},     // lower_t_lip_lm: 37.4, r 0.851, 0.51
-                      {55, 50, 0.55},         // lower_t_lip_lm_o: 29.7, r 0.975, 0.65
+                      {55, 50, 0.55},         // lower_t_lip_lm_o: 25.2, r 0.991, 0.65
                       {9, 100, 0.2, 0.65},    // lower_t_lip_rm: 57.1, r 0.767, 0.32
-                      {56, 50, 0.5},          // lower_t_lip_rm_o: 27.4, r 0.978, 0.64
+                      {56, 50, 0.5},          // lower_t_lip_rm_o: 26.7, r 0.979, 0.64
                       {10, 110, 0.35, 0.6},   // raise_b_lip_lm: 61.2, r 0.740, 0.53
                       {57, 35, 0.7},          // raise_b_lip_lm_o: 25.7, r 0.987, 0.80
                       {11, 85, 0.55, 0.7},    // raise_b_lip_rm: 56.1, r 0.774, 0.70
@@ -1086,17 +1086,19 @@ TEST(ClosedLoop, OtherToolsFapFiles) {
   }
   if (looped == 0) GTEST_SKIP() << shared << " has no FAP file of 25 frames/s and 40 frames";
   // Measured on xface's four files (least r over the files that move the FAP): open_jaw
-  // 0.91, the upper inner lip 0.82-0.87, the upper lids 0.85, the brows 0.99-1.00, the lip
+  // 0.91, the upper inner lip 0.82-0.87, the upper outer lip 0.83-0.89 (0.16-0.44 before it
+  // flowed from the key frame too), the upper lids 0.85, the brows 0.99-1.00, the lip
   // corners' raise 0.77-0.98; the head (every file turns it) roll 1.00, yaw 0.91, pitch 0.62
   // (a nod is 2 px of differential motion per 0.1 rad, see encode_track). The guards sit
-  // 0.05-0.1 below. The rest is short of them: the
+  // 0.05-0.1 below. The rest is short of them: the corners' stretch (53, 54: 0.86, 0.66), the
   // lower lip most (inner 5, 10, 11: 0.27-0.32; outer 52, 57, 58: -0.19-0.22). On a lower lip
   // pulled 18 px down in two frames (anger, frames 22-24) the flow fails its check and dlib's
   // landmark follows 6 px of it. Without the smoothing the jaw reads 0.99 there, but the
   // upper inner lips lose 0.07-0.13 (the one-euro filter's cutoff trades the one for the other).
-  const std::map<int, double> guards = {{3, 0.85},  {4, 0.75},  {8, 0.8},   {9, 0.75},  {19, 0.8}, {20, 0.8},
+  const std::map<int, double> guards = {{3, 0.85},  {4, 0.75},  {8, 0.8},   {9, 0.75},  {19, 0.8},  {20, 0.8},
                                         {31, 0.95}, {32, 0.95}, {33, 0.95}, {34, 0.95}, {37, 0.95}, {38, 0.95},
-                                        {48, 0.55}, {49, 0.85}, {50, 0.95}, {59, 0.9},  {60, 0.7}};
+                                        {48, 0.55}, {49, 0.85}, {50, 0.95}, {51, 0.8},  {55, 0.75}, {56, 0.8},
+                                        {59, 0.9},  {60, 0.7}};
   for (const auto& [k, v] : rs) {
     const double least = *std::min_element(v.begin(), v.end());
     std::printf("other tools' FAP files, FAP %d (%s): least r %.2f over %zu files\n", k, fap::fap_info(k).name, least, v.size());
