@@ -391,7 +391,11 @@ struct Tracker::Impl {
   // stretch r 0.98 -> 0.76.)
   static bool dlib_leads(size_t i) { return (i >= 61 && i <= 63) || (i >= 65 && i <= 67); }
   static bool outer_lip_between_corners(size_t i) { return (i >= 49 && i <= 53) || (i >= 55 && i <= 59); }
-  static bool upper_outer_lip(size_t i) { return i >= 49 && i <= 53; }
+  // The points that also flow from the key frame (flow_from_key_frame): the upper outer
+  // lip and the eyelids (the eye contours less their corners).
+  static bool flows_from_key_frame(size_t i) {
+    return (i >= 49 && i <= 53) || (i >= 37 && i <= 47 && i != 39 && i != 42 && i != 45);
+  }
 
   // dlib's landmarks in `box` (stable: LandmarkDetector::stable_landmarks), the
   // inner lips refined on the picture.
@@ -574,25 +578,28 @@ struct Tracker::Impl {
     }
   }
 
-  // The upper outer lip (49-53) also flows from the key frame, starting where the flow
-  // from the previous frame put it: where that flow passes the forward-backward check and
-  // lands within 0.1 IOD, it takes the place of the frame-to-frame flow, which adds a little
-  // error at every frame. On other tools' real streams (ClosedLoop.OtherToolsFapFiles) that
-  // error had carried the upper lip away within seconds: FAP 51's least r 0.16, now 0.89;
-  // 55 / 56, 0.44 / 0.21, now 0.83 / 0.88 (second closed loop 0.992 / 0.975 / 0.978, now
-  // 0.995 / 0.991 / 0.979). Only the upper lip, whose texture keeps its look as it moves:
-  // the lower lip stretches over the teeth as it opens, and its flow from the key frame
-  // then passes the check at the wrong place (xface joy FAP 57 r 0.36 -> -0.05); a real
-  // face's lip corners fold as they stretch (with them, franck's tracked FAPs reproduced his
-  // frames worse: feri eval, geometry only, SSIM 0.7259 -> 0.7228; 0.7267 with the upper
-  // lip alone). One pyramid level: the starting point is close.
+  // The upper outer lip and the eyelids also flow from the key frame, starting where the
+  // flow from the previous frame put them: where that flow passes the forward-backward check
+  // and lands within 0.1 IOD, it takes the place of the frame-to-frame flow, which adds a
+  // little error at every frame, and loses the lids' texture on a blink. On other tools' real
+  // streams (ClosedLoop.OtherToolsFapFiles) that error had carried the upper lip away within
+  // seconds: FAP 51's least r 0.16, now 0.89; 55 / 56, 0.44 / 0.21, now 0.83 / 0.88 (second
+  // closed loop 0.992 / 0.975 / 0.978, now 0.995 / 0.991 / 0.979); the lids 19 / 21, 0.85 /
+  // 0.21, now 0.91 / 0.53. On franck, feri eval (geometry only) SSIM 0.7259 -> 0.7267 with
+  // the lip, 0.7292 with the lids too. The cost: the first closed loop's blinks read a little
+  // smaller (upper lids slope 0.41 / 0.48 -> 0.38 / 0.43, r 0.983 / 0.986 -> 0.979 / 0.982).
+  // Not the lower lip, which stretches over the teeth as it opens: its flow from the key
+  // frame then passes the check at the wrong place (xface joy FAP 57 r 0.36 -> -0.05); nor
+  // the lip corners, which on a real face fold as they stretch (franck SSIM 0.7228 with
+  // them); nor the jaw line (0.7184); the brows gained nothing (0.7297). One pyramid level:
+  // the starting point is close.
   void flow_from_key_frame(Flow& r, const std::vector<uchar>& status) const {
     if (key_pyr.empty() || key_lm.size() != r.flow.size()) return;
     const double iod = std::max(1e-3, inter_ocular(r.flow));
     std::vector<size_t> idx;
     std::vector<cv::Point2f> from, to;
     for (size_t i = 0; i < r.flow.size(); ++i)
-      if (upper_outer_lip(i) && status[i]) idx.push_back(i), from.push_back(key_lm[i]), to.push_back(r.flow[i]);
+      if (flows_from_key_frame(i) && status[i]) idx.push_back(i), from.push_back(key_lm[i]), to.push_back(r.flow[i]);
     if (idx.empty()) return;
     const cv::Size win(opt.flow_window, opt.flow_window);
     std::vector<uchar> st, back_st;

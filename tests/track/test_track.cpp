@@ -868,7 +868,7 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
                       {13, 85, 0.75},     // raise_r_cornerlip: 47.2, 0.82
                       {59, 130, 0.75},    // raise_l_cornerlip_o: 71.7, 0.88
                       {60, 70, 0.75},     // raise_r_cornerlip_o: 36.6, 0.86
-                      {19, 170, 0.3},     // close_t_l_eyelid: 106, 0.40
+                      {19, 170, 0.3},     // close_t_l_eyelid: 109, 0.38
                       {20, 170, 0.3}};    // close_t_r_eyelid: 104, 0.43
   expect_recovered(s, back, bars, "closed loop");
   if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
@@ -990,8 +990,8 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
                       {11, 85, 0.55, 0.7},    // raise_b_lip_rm: 56.1, r 0.774, 0.70
                       {58, 30, 0.75},         // raise_b_lip_rm_o: 18.6, r 0.995, 0.80
                       {15, 20, 0.75},         // shift_jaw: 6.6, r 0.996, 0.91
-                      {21, 120, 0.2},         // close_b_l_eyelid: 71.9, r 0.915, 0.29
-                      {22, 120, 0.2},         // close_b_r_eyelid: 69.8, r 0.944, 0.34
+                      {21, 120, 0.2},         // close_b_l_eyelid: 70.1, r 0.926, 0.31
+                      {22, 120, 0.2},         // close_b_r_eyelid: 67.0, r 0.947, 0.37
                       {35, 40, 0.65},         // raise_l_o_eyebrow: 19.9, r 0.999, 0.81
                       {36, 35, 0.75},         // raise_r_o_eyebrow: 17.9, r 0.999, 0.83
                       {37, 30, 0.6},          // squeeze_l_eyebrow: 17.2, r 1.000, 0.70
@@ -1087,18 +1087,19 @@ TEST(ClosedLoop, OtherToolsFapFiles) {
   if (looped == 0) GTEST_SKIP() << shared << " has no FAP file of 25 frames/s and 40 frames";
   // Measured on xface's four files (least r over the files that move the FAP): open_jaw
   // 0.91, the upper inner lip 0.82-0.87, the upper outer lip 0.83-0.89 (0.16-0.44 before it
-  // flowed from the key frame too), the upper lids 0.85, the brows 0.99-1.00, the lip
-  // corners' raise 0.77-0.98; the head (every file turns it) roll 1.00, yaw 0.91, pitch 0.62
-  // (a nod is 2 px of differential motion per 0.1 rad, see encode_track). The guards sit
-  // 0.05-0.1 below. The rest is short of them: the corners' stretch (53, 54: 0.86, 0.66), the
-  // lower lip most (inner 5, 10, 11: 0.27-0.32; outer 52, 57, 58: -0.19-0.22). On a lower lip
-  // pulled 18 px down in two frames (anger, frames 22-24) the flow fails its check and dlib's
-  // landmark follows 6 px of it. Without the smoothing the jaw reads 0.99 there, but the
-  // upper inner lips lose 0.07-0.13 (the one-euro filter's cutoff trades the one for the other).
+  // flowed from the key frame too, feri/track.cpp), the lids 0.84 / 0.91 above and 0.53 /
+  // 0.69 below (0.85 / 0.85, 0.21 / 0.68 before), the brows 0.99-1.00, the lip corners' raise
+  // 0.80-0.98; the head (every file turns it) roll 1.00, yaw 0.91, pitch 0.62 (a nod is 2 px
+  // of differential motion per 0.1 rad, see encode_track). The guards sit 0.05-0.1 below. The
+  // rest is short of them: the corners' stretch (53, 54: 0.86, 0.66), the lower lip most
+  // (inner 5, 10, 11: 0.27-0.32; outer 52, 57, 58: -0.19-0.22). On a lower lip pulled 18 px
+  // down in two frames (anger, frames 22-24) the flow fails its check and dlib's landmark
+  // follows 6 px of it. Without the smoothing the jaw reads 0.99 there, but the upper inner
+  // lips lose 0.07-0.13 (the one-euro filter's cutoff trades the one for the other).
   const std::map<int, double> guards = {{3, 0.85},  {4, 0.75},  {8, 0.8},   {9, 0.75},  {19, 0.8},  {20, 0.8},
-                                        {31, 0.95}, {32, 0.95}, {33, 0.95}, {34, 0.95}, {37, 0.95}, {38, 0.95},
-                                        {48, 0.55}, {49, 0.85}, {50, 0.95}, {51, 0.8},  {55, 0.75}, {56, 0.8},
-                                        {59, 0.9},  {60, 0.7}};
+                                        {21, 0.45}, {22, 0.6},  {31, 0.95}, {32, 0.95}, {33, 0.95}, {34, 0.95},
+                                        {37, 0.95}, {38, 0.95}, {48, 0.55}, {49, 0.85}, {50, 0.95}, {51, 0.8},
+                                        {55, 0.75}, {56, 0.8},  {59, 0.9},  {60, 0.7}};
   for (const auto& [k, v] : rs) {
     const double least = *std::min_element(v.begin(), v.end());
     std::printf("other tools' FAP files, FAP %d (%s): least r %.2f over %zu files\n", k, fap::fap_info(k).name, least, v.size());
