@@ -23,7 +23,9 @@ if(FERI_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(FERI_FUZZ)
-  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  # Undefined behaviour stops the run as a crash would (libFuzzer keeps the input), as in
+  # the sanitizer build: reported and carried on, it did not fail CI.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

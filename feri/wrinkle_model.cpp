@@ -11,6 +11,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "render/json_numbers.h"
+
 namespace feri {
 
 // ---------------------------------------------------------------------------------------
@@ -196,6 +198,7 @@ WrinkleModel parse_model(std::string_view b, const std::string& name) {
   try {
     using nlohmann::json;
     const json h = json::parse(htext);
+    if (const auto x = render::json_float_out_of_range(h)) c.fail("header: " + render::number_out_of_range(*x));
     if (h.at("format") != "feri-model") c.fail("header format is not feri-model");
     m.canonical = {h.at("canonical").at(0).get<int>(), h.at("canonical").at(1).get<int>()};
     const size_t nv = h.at("vertices"), nt = h.at("triangles"), np = h.at("pixels");

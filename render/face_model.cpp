@@ -8,6 +8,8 @@
 #include <set>
 #include <sstream>
 
+#include "render/json_numbers.h"
+
 namespace feri::render {
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -136,6 +138,7 @@ FaceModel face_model_from_json(const std::string& text, const fs::path& json_pat
   FaceModel m;
   try {
     json j = json::parse(text);
+    if (const auto x = json_float_out_of_range(j)) throw std::runtime_error(number_out_of_range(*x));
     if (!j.is_object() || j.value("format", "") != "feri-face-model") throw std::runtime_error("not a feri face model");
     const int version = j.at("version");
     if (version != kFaceModelVersion)

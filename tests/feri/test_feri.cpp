@@ -542,7 +542,7 @@ TEST(ModelFile, CorruptedAndTruncatedAreClearErrors) {
   // a crafted file): a clear error, not an allocation of what it declares.
   // The layout (spec/feri-model.md): magic (8), version (4), header length (8), header,
   // data length and data, checksum (8).
-  auto with_header = [&](const char* key, int64_t value) {
+  auto with_header = [&](const char* key, const nlohmann::json& value) {
     uint64_t hl;
     std::memcpy(&hl, good.data() + 12, sizeof hl);
     nlohmann::json h = nlohmann::json::parse(good.substr(20, hl));
@@ -560,6 +560,14 @@ TEST(ModelFile, CorruptedAndTruncatedAreClearErrors) {
   for (const char* key : {"vertices", "triangles", "pixels", "support_vectors"}) {
     const std::string msg = message(with_header(key, int64_t(1) << 40));
     EXPECT_TRUE(msg.find("truncated") != std::string::npos || msg.find("inconsistent") != std::string::npos) << key << ": " << msg;
+  }
+  // A float beyond the range of the type it is read as (undefined behaviour in the cast,
+  // found by fuzz_wrinkle_model): refused before it is read.
+  for (const auto& [key, value] : {std::pair<const char*, nlohmann::json>{"canonical", {1.6e17, 64}},
+                                   {"components", 1e300}, {"fap_mean", std::vector<double>(68, -1e39)}}) {
+    const std::string msg = message(with_header(key, value));
+    EXPECT_NE(msg.find("bad.feri"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("number out of range"), std::string::npos) << key << ": " << msg;
   }
 }
 

@@ -105,6 +105,9 @@ TEST_F(FaceModelFile, MismatchesAreClearErrors) {
   expect_error(with([](auto& j) { j["mesh"]["triangles"][3][1] = 100000; }), json, "vertex index 100000");
   expect_error(with([](auto& j) { j["mesh"]["curves"]["mouth"][0] = -4; }), json, "curve mouth");
   expect_error(with([](auto& j) { j["landmarks"].erase(0); }), json, "68 landmarks");
+  // Floats beyond the range of the type they are read as (undefined behaviour in the cast).
+  expect_error(with([](auto& j) { j["mesh"]["triangles"][3][1] = 1.6e17; }), json, "number out of range (1.6e+17)");
+  expect_error(with([](auto& j) { j["fapu"]["ES"] = -1e300; }), json, "number out of range");
   expect_error(with([](auto& j) { j["photo"]["path"] = "no-such-photo.jpg"; }), json, "is missing");
   expect_error(with([](auto& j) { j["photo"]["hash"] = "fnv1a64:0000000000000000"; }), json, "has changed");
   // Without the photo check, a moved photo is fine.
