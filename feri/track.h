@@ -3,10 +3,12 @@
 // Per frame: pyramidal Lucas-Kanade flow of the landmarks and of dense points along the
 // seven edge curves of the FERI method, fused with dlib's 68 landmarks
 // (render::LandmarkDetector), which correct the flow's drift (TrackOptions), their inner lip
-// points moved to the lips' colour edges (refine_inner_lips); the flow points
-// are pulled back to the curves derived from the landmarks; a one-euro filter smooths the landmarks without lagging on fast motion. The
-// face is detected (dlib HOG) on the first frame and again whenever tracking is lost; once
-// a second a detection on a window around the tracked face verifies it.
+// points moved to the lips' colour edges (refine_inner_lips); the upper outer lip and the
+// eyelids also flow from the key frame (the frame of the last detection), which carries no
+// drift; the flow points are pulled back to the curves derived from the landmarks; a
+// one-euro filter smooths the landmarks without lagging on fast motion. The face is
+// detected (dlib HOG) on the first frame and again whenever tracking is lost; once a second
+// a detection on a window around the tracked face verifies it.
 //
 // Encoding: each frame is stabilised to the neutral frame's pose (roll, scale, position and
 // the head turn undone, the turn through the mesh template's depths: NeutralPose, the
