@@ -591,7 +591,7 @@ struct Tracker::Impl {
   // Not the lower lip, which stretches over the teeth as it opens: its flow from the key
   // frame then passes the check at the wrong place (xface joy FAP 57 r 0.36 -> -0.05); nor
   // the lip corners, which on a real face fold as they stretch (franck SSIM 0.7228 with
-  // them); nor the jaw line (0.7184); the brows gained nothing (0.7297). One pyramid level:
+  // them); nor the jaw line (0.7184); the brows gained 0.0005 (0.7297). One pyramid level:
   // the starting point is close.
   void flow_from_key_frame(Flow& r, const std::vector<uchar>& status) const {
     if (key_pyr.empty() || key_lm.size() != r.flow.size()) return;

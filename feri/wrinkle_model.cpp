@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "render/fnv1a.h"
 #include "render/json_numbers.h"
 
 namespace feri {
@@ -112,11 +113,7 @@ std::string now_iso() {
 
 }  // namespace
 
-uint64_t model_checksum(std::string_view bytes) {
-  uint64_t h = 0xcbf29ce484222325ull;  // FNV-1a 64
-  for (char c : bytes) h = (h ^ uint8_t(c)) * 0x100000001b3ull;
-  return h;
-}
+uint64_t model_checksum(std::string_view bytes) { return render::fnv1a64(bytes); }
 
 std::string serialise_model(const WrinkleModel& m) {
   using nlohmann::json;

@@ -8,6 +8,7 @@
 #include <set>
 #include <sstream>
 
+#include "render/fnv1a.h"
 #include "render/json_numbers.h"
 
 namespace feri::render {
@@ -68,14 +69,19 @@ fap::FeaturePoints FaceModel::face_frame_points() const {
   return out;
 }
 
+// The photo hash's start: FNV-1a's offset basis short of its last digit (14695981039346656037),
+// as hash_file has always begun. Kept, so that the face models written so far still match
+// their photos; the hash still notices a changed photo.
+constexpr uint64_t kPhotoHashStart = 1469598103934665603ull;
+
 std::string hash_file(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw FaceModelError(path.string() + ": cannot read the file to hash it");
-  uint64_t h = 1469598103934665603ull;  // FNV-1a 64: enough to notice a changed photo
+  uint64_t h = kPhotoHashStart;
   char buf[1 << 16];
   while (in) {
     in.read(buf, sizeof buf);
-    for (std::streamsize i = 0; i < in.gcount(); ++i) h = (h ^ uint8_t(buf[i])) * 1099511628211ull;
+    h = fnv1a64(std::string_view(buf, size_t(in.gcount())), h);
   }
   char s[40];
   std::snprintf(s, sizeof s, "fnv1a64:%016" PRIx64, h);
