@@ -15,7 +15,10 @@
 #include <opencv2/imgproc.hpp>
 #include <span>
 #include <stdexcept>
+#include <string>
 #include <vector>
+
+#include "fap/fap.h"
 
 #include "feri/track.h"
 
@@ -28,6 +31,7 @@ constexpr float kStep = 0.25f;     // profile sampling, pixels
 constexpr float kThreshold = 3.f;  // colour distance (lip standard deviations) that is not lip
 constexpr float kMinSigma = 4.f;   // YCrCb levels: the floor of the lip colour's spread
 constexpr double kMinOpening = 0.05;  // inter-ocular distances: thinner is the line where the lips meet
+constexpr double kLipBodyTolerance = 0.03;  // inter-ocular distances (move_with_lip_bodies)
 
 // Bilinear sample of a CV_32FC3 image, the mean of the columns x-1, x, x+1 (the lip line's
 // texture and the codec's noise averaged a little across).
@@ -162,6 +166,61 @@ void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& lm) {
       if (e.upper + o.y < up.y || e.upper_doubt < kThreshold / 2) up.y += (e.upper + o.y - up.y) * w;
       if (e.lower + o.y > low.y || e.lower_doubt < kThreshold / 2) low.y += (e.lower + o.y - low.y) * w;
     }
+  }
+}
+
+namespace {
+
+// One column of the mouth as landmarks: an inner lip point of each lip and their outer
+// counterparts.
+struct LipColumn {
+  size_t inner_upper, inner_lower, outer_upper, outer_lower;
+};
+
+// From the FAP table: each FAP that lowers a point of the upper inner lip ("lower_t_" + a
+// place) faces the one that raises the lower lip there ("raise_b_" + the place), and each
+// has an outer lip counterpart, the same name with "_o"; their feature points as landmarks.
+const std::vector<LipColumn>& lip_columns() {
+  static const std::vector<LipColumn> columns = [] {
+    auto landmark = [](const std::string& fap) {
+      const int k = fap::find_fap(fap);
+      if (k == 0) throw std::logic_error("FAP table: no " + fap);
+      for (const LandmarkFeaturePoint& p : landmark_feature_points())
+        if (p.id == fap::fap_info(k).feature_point && p.landmarks.size() == 1) return size_t(p.landmarks[0]);
+      throw std::logic_error(fap + "'s feature point is not one landmark");
+    };
+    std::vector<LipColumn> v;
+    for (const fap::FapInfo& f : fap::fap_table()) {
+      const std::string name = f.name;
+      if (!name.starts_with("lower_t_") || name.ends_with("_o")) continue;
+      const std::string lower = "raise_b_" + name.substr(8);
+      v.push_back({landmark(name), landmark(lower), landmark(name + "_o"), landmark(lower + "_o")});
+    }
+    return v;
+  }();
+  return columns;
+}
+
+}  // namespace
+
+void move_with_lip_bodies(std::vector<cv::Point2f>& lm, std::span<const cv::Point2f> neutral) {
+  if (lm.size() != size_t(render::kNumLandmarks) || neutral.size() != lm.size()) return;
+  const float iod = float(inter_ocular(lm));
+  const float min_opening = std::max(1.f, float(kMinOpening * iod)), tolerance = float(kLipBodyTolerance * iod);
+  for (const LipColumn& c : lip_columns()) {
+    cv::Point2f &up = lm[c.inner_upper], &low = lm[c.inner_lower];
+    // Where each inner point would be had it moved as its outer counterpart did.
+    const float body_up = neutral[c.inner_upper].y + lm[c.outer_upper].y - neutral[c.outer_upper].y;
+    const float body_low = neutral[c.inner_lower].y + lm[c.outer_lower].y - neutral[c.outer_lower].y;
+    // Closed: each inner point on its side of the contact line or past it.
+    const float closed_up = std::max(up.y, body_up), closed_low = std::min(low.y, body_low);
+    // Open: the upper inner point where the picture puts it only beyond the tolerance; the
+    // lower one where the picture puts it.
+    const float d = up.y - body_up;
+    const float open_up = body_up + (d > tolerance ? d - tolerance : d < -tolerance ? d + tolerance : 0.f);
+    const float open = std::clamp((low.y - up.y - min_opening) / min_opening, 0.f, 1.f);
+    up.y = open * open_up + (1 - open) * closed_up;
+    low.y = open * low.y + (1 - open) * closed_low;
   }
 }
 

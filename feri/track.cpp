@@ -1112,7 +1112,9 @@ Encoded encode_track(const Track& track, int64_t neutral, bool round) {
       // 0.7729 -> 0.7613, geometry only), though the jaw under a nod read better (third
       // closed loop open_jaw r 0.85 -> 0.97, franck open_jaw vs lip gap 0.935 -> 0.950).
       const RelativePose turn = pose->fit(f.landmarks, false);
-      fap::FeaturePoints cur = feature_points_from_landmarks(pose->stabilise(f.landmarks, turn));
+      std::vector<cv::Point2f> stabilised = pose->stabilise(f.landmarks, turn);
+      move_with_lip_bodies(stabilised, n.landmarks);
+      fap::FeaturePoints cur = feature_points_from_landmarks(stabilised);
       const fap::Frame first = fap::encode_displacements(nfp, cur, out.fapu, eo);
       for (const auto& [k, influences] : carriers) {
         if (!first.has(k) || !obs.test(size_t(k - 1)) || first.value(k) == 0) continue;

@@ -12,7 +12,8 @@
 //
 // Encoding: each frame is stabilised to the neutral frame's pose (roll, scale, position and
 // the head turn undone, the turn through the mesh template's depths: NeutralPose, the
-// renderer's own model), its landmarks become MPEG-4 feature points
+// renderer's own model), its inner lip points move with their lips' bodies where the
+// picture cannot show them (move_with_lip_bodies), its landmarks become MPEG-4 feature points
 // (spec/landmark-feature-points.tsv) and fap::encode_displacements turns them into FAPs,
 // after the displacement that the jaw and eyelid FAPs carry onto other points
 // (spec/fap-influence.tsv) is taken off those points, so that rendering the FAPs moves each
@@ -120,6 +121,21 @@ InnerLipEdges inner_lip_edges(const cv::Mat& ycc, const LipColour& upper, const 
 // (within 1.5 spreads); not at all where the edges are less than 0.05 inter-ocular
 // distances apart (the line where closed lips meet), fully from 0.1 on.
 void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& landmarks);
+// The inner lip middles and midpoints of stabilised landmarks (encode_track) moved as parts
+// of their lips' bodies: each inner point's displacement from the neutral frame is taken to
+// be its outer counterpart's (the FAP of the same name with "_o": lower_t_midlip and
+// lower_t_midlip_o), as far as the picture allows. Where the lips meet, the picture shows
+// only the line of contact, not how far each inner edge moved: pressed lips pass each other
+// in MPEG-4's terms (lower_t_midlip and raise_b_midlip both positive), and so the upper
+// inner point goes no higher than the contact line and no lower than its lip's body, the
+// lower one likewise. Where the lips part (from 0.05 inter-ocular distances, fully from 0.1,
+// as refine_inner_lips), the upper inner edge in the picture moves its point only by what
+// lies beyond 0.03 of the body's place (its edge is the fainter, 1-1.5 px off the rendered
+// vertex); the lower inner point stays where the picture puts it, since the lower outer lip
+// is the tracker's least sure point (following it there cost xface's streams 0.1-0.6 of r
+// on the lower inner lips). Other tools' streams move the inner lips with the outer ones (r
+// 0.74-1.00 between the pairs in xface's four files).
+void move_with_lip_bodies(std::vector<cv::Point2f>& stabilised, std::span<const cv::Point2f> neutral);
 
 // ---------------------------------------------------------------------------------------
 // Tracking

@@ -367,6 +367,60 @@ TEST(InnerLips, ClosedMouthAndImageEdgesLeaveThePointsAlone) {
   EXPECT_EQ(few.size(), 10u);
 }
 
+// The columns of the mouth: {inner upper, inner lower, outer upper, outer lower} landmarks of
+// FAPs 4/5 (and 51/52), 8/10 (55/57), 9/11 (56/58).
+constexpr size_t kLipColumns[3][4] = {{62, 66, 51, 57}, {63, 65, 53, 56}, {61, 67, 49, 58}};
+
+TEST(InnerLips, MoveWithTheirLipsBodies) {
+  // sample_face's inter-ocular distance is 80 px: lips open from 4 px, fully from 8, and a
+  // tolerance of 2.4 px on the upper inner edge of an open mouth.
+  auto neutral = sample_face();
+  for (const auto& c : kLipColumns) neutral[c[1]].y = neutral[c[0]].y;  // the lips meet
+  auto moved = [&](float outer_up, float outer_low, float gap) {
+    auto lm = neutral;
+    for (const auto& c : kLipColumns) lm[c[2]].y += outer_up, lm[c[3]].y += outer_low, lm[c[1]].y += gap;
+    return lm;
+  };
+  // Pressed: the outer lips come 3 and 2 px nearer, the contact line stays. The inner
+  // points move with their lips, past each other.
+  auto lm = moved(3, -2, 0);
+  feri::move_with_lip_bodies(lm, neutral);
+  for (const auto& c : kLipColumns) {
+    EXPECT_FLOAT_EQ(lm[c[0]].y, neutral[c[0]].y + 3) << c[0];
+    EXPECT_FLOAT_EQ(lm[c[1]].y, neutral[c[1]].y - 2) << c[1];
+  }
+  // Still closed while the outer lips move apart (thicker lips): the inner points stay on
+  // the contact line, which the picture shows.
+  lm = moved(-2, 2, 0);
+  feri::move_with_lip_bodies(lm, neutral);
+  for (const auto& c : kLipColumns) {
+    EXPECT_FLOAT_EQ(lm[c[0]].y, neutral[c[0]].y) << c[0];
+    EXPECT_FLOAT_EQ(lm[c[1]].y, neutral[c[1]].y) << c[1];
+  }
+  // Open 10 px or more, the upper lip 1 px down: its inner edge seen 1.5 px further down stays with
+  // the lip's body, seen 5 px further it moves by what lies beyond the tolerance. The lower
+  // inner points stay where they were seen.
+  for (const float seen : {1.5f, 5.f}) {
+    lm = moved(1, 0, 16);
+    for (const auto& c : kLipColumns) lm[c[0]].y += 1 + seen;
+    const auto before = lm;
+    feri::move_with_lip_bodies(lm, neutral);
+    for (const auto& c : kLipColumns) {
+      const float expected = neutral[c[0]].y + 1 + (seen > 2.4f ? seen - 2.4f : 0.f);
+      EXPECT_NEAR(lm[c[0]].y, expected, 1e-4) << c[0] << " seen " << seen;
+      EXPECT_FLOAT_EQ(lm[c[1]].y, before[c[1]].y) << c[1];
+    }
+  }
+  // Too few landmarks, or a neutral frame of another size: nothing happens.
+  std::vector<cv::Point2f> few(10);
+  feri::move_with_lip_bodies(few, neutral);
+  EXPECT_EQ(few, std::vector<cv::Point2f>(10));
+  lm = moved(3, -2, 0);
+  const auto before = lm;
+  feri::move_with_lip_bodies(lm, std::span(neutral).first(20));
+  EXPECT_EQ(lm, before);
+}
+
 TEST(Geometry, HeadPoseSigns) {
   const cv::Size image(400, 320);
   auto lm = sample_face();
@@ -945,20 +999,19 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
   // Bars as in the first closed loop: RMS 1.5-2 times the error measured on this file
   // (noted after each bar), r >= 0.9, the slope at least 0.75 where 0.81 or more was
   // measured. Where the tracker falls short, the bars only guard against a regression:
-  //  - The inner lip middles and midpoints (4, 5, 8-11): dlib leads there, and places the
-  //    inner lip points poorly on the rendered mouth, with the lips closed or pressed past
-  //    each other they do not change the picture, and the flow breaks over the opening
-  //    cavity. They are moved to the lips' colour edges (feri::refine_inner_lips; without
-  //    it, on the renderer's earlier flat teeth bands, 4: 0.74, 5: 0.86, 8: 0.79, 9: 0.61,
-  //    10: 0.19, 11: 0.62, RMS 43-90). Compared only on the frames where their column of
-  //    the mouth is open they read r 0.76-0.92 (0.72-0.89 on the flat bands), so the closed
-  //    and pressed frames are not all that remains: the lower lip's lighter inner part
-  //    reads as not lip, 2 px below the rendered edge. Since the renderer's teeth hang
-  //    from the head and ride on the jaw (render/composite.cpp), 4 reads 0.894 (0.844
-  //    before), 9 0.528 (0.645), 11 0.778 (0.836). The renderer's own landmark vertices read them at r >= 0.985
-  //    (ClosedLoop.RendererLandmarksEncodeBack), so they are in the geometry and stay in
-  //    the output; the outer points moving with them read r 0.97-1.00 (51, 55-58).
-  //    Since the pose was fixed (the lower lids below): 8 0.851, 9 0.767.
+  //  - The lower inner lip's middle and right midpoint (5, 11): dlib leads there, and
+  //    places the inner lip points poorly on the rendered mouth; the flow breaks over the
+  //    opening cavity. They are moved to the lips' colour edges (feri::refine_inner_lips),
+  //    but the lower lip's inner part, the photo's line of contact stretched open, reads as
+  //    not lip 1.5-3 px below the rendered edge: errors of 40-80 units at every opening.
+  //    Where the lips meet they move with their lips' bodies (feri::move_with_lip_bodies),
+  //    which lifted 10 from 0.740 to 0.918; following the lower outer lip where the mouth is
+  //    open too would read 5 / 11 at 0.93 / 0.96, but xface's streams, on which the tracker
+  //    loses the lower outer lip, lose up to 0.6 of r. The upper inner lip (4, 8, 9) moves
+  //    with its body open or closed: 0.886 / 0.851 / 0.767 before (the picture shows
+  //    nothing of pressed lips, and their upper inner edge reads 1-1.5 px off), 0.988 /
+  //    0.979 / 0.980 now, with the outer lip's slope (below). The renderer's own landmark
+  //    vertices read all six at r 1.000 (ClosedLoop.RendererLandmarksEncodeBack).
   //  - The lower lids' slopes (21, 22, moving 1.1 px at 150 IRISD units on this face): the
   //    lid landmarks (0.78-0.82 even on the renderer's own vertices) and the one-euro
   //    smoothing of so small a motion. Their r and shift_jaw's (15) rest on the
@@ -970,24 +1023,24 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
   //    counts for 0.3 in the pose (feri/track.cpp). The eye corners in the small flow
   //    window had also helped this file, but cost the first loop's pose (yaw RMS 1143 ->
   //    1587) and franck (open_jaw vs lip gap 0.88-0.90).
-  //  - The slopes below 0.75 (brows 0.70-0.81, nose 0.28-0.60, midlip_o 0.58-0.65): the
-  //    flow window averaging a feature with skin beside it that moves less, as in the
-  //    first loop. The nose in the expression points' 9 px window read 0.54-0.64 here, but
-  //    franck's tracked FAPs then reproduced his real frames worse (feri eval, geometry
-  //    only, wrinkle-region SSIM 0.7127 -> 0.7028, PSNR 21.89 -> 21.46 dB), so it keeps
-  //    the 15 px window.
+  //  - The slopes below 0.75 (brows 0.70-0.81, nose 0.28-0.60, the upper lip 0.59-0.65,
+  //    outer and inner): the flow window averaging a feature with skin beside it that
+  //    moves less, as in the first loop. The nose in the expression points' 9 px window
+  //    read 0.54-0.64 here, but franck's tracked FAPs then reproduced his real frames worse
+  //    (feri eval, geometry only, wrinkle-region SSIM 0.7127 -> 0.7028, PSNR 21.89 ->
+  //    21.46 dB), so it keeps the 15 px window.
   const Bar bars[] = {{3, 30, 0.75},          // open_jaw: 18.5, r 0.994, slope 0.92
-                      {4, 85, 0.4, 0.8},      // lower_t_midlip: 50.0, r 0.886, 0.48
+                      {4, 60, 0.5},           // lower_t_midlip: 34.7, r 0.988, 0.59
                       {51, 50, 0.55},         // lower_t_midlip_o: 31.3, r 0.995, 0.62
-                      {5, 100, 0.4, 0.75},    // raise_b_midlip: 66.6, r 0.829, 0.53
+                      {5, 100, 0.4, 0.75},    // raise_b_midlip: 65.5, r 0.827, 0.54
                       {52, 85, 0.45},         // raise_b_midlip_o: 47.7, r 0.923, 0.62 (r 0.84 at the 0.1 tolerance)
-                      {8, 65, 0.4, 0.75},     // lower_t_lip_lm: 37.4, r 0.851, 0.51
+                      {8, 50, 0.5},           // lower_t_lip_lm: 29.6, r 0.979, 0.60
                       {55, 50, 0.55},         // lower_t_lip_lm_o: 25.2, r 0.991, 0.65
-                      {9, 100, 0.2, 0.65},    // lower_t_lip_rm: 57.1, r 0.767, 0.32
+                      {9, 45, 0.5},           // lower_t_lip_rm: 26.8, r 0.980, 0.63
                       {56, 50, 0.5},          // lower_t_lip_rm_o: 26.7, r 0.979, 0.64
-                      {10, 110, 0.35, 0.6},   // raise_b_lip_lm: 61.2, r 0.740, 0.53
+                      {10, 60, 0.75},         // raise_b_lip_lm: 33.4, r 0.918, 0.84
                       {57, 35, 0.7},          // raise_b_lip_lm_o: 25.7, r 0.987, 0.80
-                      {11, 85, 0.55, 0.7},    // raise_b_lip_rm: 56.1, r 0.774, 0.70
+                      {11, 85, 0.55, 0.7},    // raise_b_lip_rm: 51.8, r 0.797, 0.72
                       {58, 30, 0.75},         // raise_b_lip_rm_o: 18.6, r 0.995, 0.80
                       {15, 20, 0.75},         // shift_jaw: 6.6, r 0.996, 0.91
                       {21, 120, 0.2},         // close_b_l_eyelid: 70.1, r 0.926, 0.31
@@ -1086,20 +1139,23 @@ TEST(ClosedLoop, OtherToolsFapFiles) {
   }
   if (looped == 0) GTEST_SKIP() << shared << " has no FAP file of 25 frames/s and 40 frames";
   // Measured on xface's four files (least r over the files that move the FAP): open_jaw
-  // 0.91, the upper inner lip 0.82-0.87, the upper outer lip 0.83-0.89 (0.16-0.44 before it
-  // flowed from the key frame too, feri/track.cpp), the lids 0.84 / 0.91 above and 0.53 /
-  // 0.69 below (0.85 / 0.85, 0.21 / 0.68 before), the brows 0.99-1.00, the lip corners' raise
+  // 0.91, the upper inner lip 0.87-0.90 (0.82-0.87 before it moved with its lip's body,
+  // feri::move_with_lip_bodies), the upper outer lip 0.83-0.89 (0.16-0.44 before it flowed
+  // from the key frame too, feri/track.cpp), the lids 0.84 / 0.91 above and 0.53 / 0.69
+  // below (0.85 / 0.85, 0.21 / 0.68 before), the brows 0.99-1.00, the lip corners' raise
   // 0.80-0.98; the head (every file turns it) roll 1.00, yaw 0.91, pitch 0.62 (a nod is 2 px
-  // of differential motion per 0.1 rad, see encode_track). The guards sit 0.05-0.1 below. The
-  // rest is short of them: the corners' stretch (53, 54: 0.86, 0.66), the lower lip most
-  // (inner 5, 10, 11: 0.27-0.32; outer 52, 57, 58: -0.19-0.22). On a lower lip pulled 18 px
+  // of differential motion per 0.1 rad, see encode_track), the lower inner lip 0.51 / 0.38 /
+  // 0.45 (5, 10, 11; 0.27-0.32 before they moved with the lip's body where the lips meet).
+  // The guards sit 0.05-0.1 below. The rest is short of them: the corners' stretch (53, 54:
+  // 0.86, 0.66), the lower outer lip most (52, 57, 58: -0.19-0.22). On a lower lip pulled 18 px
   // down in two frames (anger, frames 22-24) the flow fails its check and dlib's landmark
   // follows 6 px of it. Without the smoothing the jaw reads 0.99 there, but the upper inner
   // lips lose 0.07-0.13 (the one-euro filter's cutoff trades the one for the other).
-  const std::map<int, double> guards = {{3, 0.85},  {4, 0.75},  {8, 0.8},   {9, 0.75},  {19, 0.8},  {20, 0.8},
-                                        {21, 0.45}, {22, 0.6},  {31, 0.95}, {32, 0.95}, {33, 0.95}, {34, 0.95},
-                                        {37, 0.95}, {38, 0.95}, {48, 0.55}, {49, 0.85}, {50, 0.95}, {51, 0.8},
-                                        {55, 0.75}, {56, 0.8},  {59, 0.9},  {60, 0.7}};
+  const std::map<int, double> guards = {{3, 0.85},  {4, 0.8},   {5, 0.45},  {8, 0.8},   {9, 0.8},   {10, 0.3},
+                                        {11, 0.4},  {19, 0.8},  {20, 0.8},  {21, 0.45}, {22, 0.6},  {31, 0.95},
+                                        {32, 0.95}, {33, 0.95}, {34, 0.95}, {37, 0.95}, {38, 0.95}, {48, 0.55},
+                                        {49, 0.85}, {50, 0.95}, {51, 0.8},  {55, 0.75}, {56, 0.8},  {59, 0.9},
+                                        {60, 0.7}};
   for (const auto& [k, v] : rs) {
     const double least = *std::min_element(v.begin(), v.end());
     std::printf("other tools' FAP files, FAP %d (%s): least r %.2f over %zu files\n", k, fap::fap_info(k).name, least, v.size());
