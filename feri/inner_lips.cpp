@@ -31,7 +31,7 @@ constexpr float kStep = 0.25f;     // profile sampling, pixels
 constexpr float kThreshold = 3.f;  // colour distance (lip standard deviations) that is not lip
 constexpr float kMinSigma = 4.f;   // YCrCb levels: the floor of the lip colour's spread
 constexpr double kMinOpening = 0.05;  // inter-ocular distances: thinner is the line where the lips meet
-constexpr double kLipBodyTolerance = 0.03;  // inter-ocular distances (move_with_lip_bodies)
+constexpr double kLipBodyTolerance = 0.025;  // inter-ocular distances (move_with_lip_bodies)
 
 // Bilinear sample of a CV_32FC3 image, the mean of the columns x-1, x, x+1 (the lip line's
 // texture and the codec's noise averaged a little across).
@@ -214,13 +214,17 @@ void move_with_lip_bodies(std::vector<cv::Point2f>& lm, std::span<const cv::Poin
     const float body_low = neutral[c.inner_lower].y + lm[c.outer_lower].y - neutral[c.outer_lower].y;
     // Closed: each inner point on its side of the contact line or past it.
     const float closed_up = std::max(up.y, body_up), closed_low = std::min(low.y, body_low);
-    // Open: the upper inner point where the picture puts it only beyond the tolerance; the
-    // lower one where the picture puts it.
-    const float d = up.y - body_up;
-    const float open_up = body_up + (d > tolerance ? d - tolerance : d < -tolerance ? d + tolerance : 0.f);
+    // Open: the edge in the picture and the body are two estimates of the point. Near each
+    // other, the body is taken (the edge is the fainter one); far apart, one of them has
+    // lost the lip, which the outer lower lip's flow does far more often than the inner
+    // edge errs, so the picture's edge is taken; a blend in between.
+    auto open_at = [&](float seen, float body) {
+      const float d = seen - body, far = std::clamp((std::fabs(d) - tolerance) / tolerance, 0.f, 1.f);
+      return body + far * d;
+    };
     const float open = std::clamp((low.y - up.y - min_opening) / min_opening, 0.f, 1.f);
-    up.y = open * open_up + (1 - open) * closed_up;
-    low.y = open * low.y + (1 - open) * closed_low;
+    up.y = open * open_at(up.y, body_up) + (1 - open) * closed_up;
+    low.y = open * open_at(low.y, body_low) + (1 - open) * closed_low;
   }
 }
 

@@ -129,12 +129,12 @@ void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& landmarks);
 // in MPEG-4's terms (lower_t_midlip and raise_b_midlip both positive), and so the upper
 // inner point goes no higher than the contact line and no lower than its lip's body, the
 // lower one likewise. Where the lips part (from 0.05 inter-ocular distances, fully from 0.1,
-// as refine_inner_lips), the upper inner edge in the picture moves its point only by what
-// lies beyond 0.03 of the body's place (its edge is the fainter, 1-1.5 px off the rendered
-// vertex); the lower inner point stays where the picture puts it, since the lower outer lip
-// is the tracker's least sure point (following it there cost xface's streams 0.1-0.6 of r
-// on the lower inner lips). Other tools' streams move the inner lips with the outer ones (r
-// 0.74-1.00 between the pairs in xface's four files).
+// as refine_inner_lips), an inner edge seen within 0.025 of the body's place leaves the
+// point there (the inner edges read 1-3 px off the rendered vertices: the lower lip's inner
+// part, the photo's line of contact stretched open, reads as not lip), one seen from 0.05
+// away moves it all the way (the outer lower lip's flow has lost the lip: on xface's
+// streams the tracker's least sure point), with a blend between. Other tools' streams move
+// the inner lips with the outer ones (r 0.74-1.00 between the pairs in xface's four files).
 void move_with_lip_bodies(std::vector<cv::Point2f>& stabilised, std::span<const cv::Point2f> neutral);
 
 // ---------------------------------------------------------------------------------------

@@ -372,8 +372,8 @@ TEST(InnerLips, ClosedMouthAndImageEdgesLeaveThePointsAlone) {
 constexpr size_t kLipColumns[3][4] = {{62, 66, 51, 57}, {63, 65, 53, 56}, {61, 67, 49, 58}};
 
 TEST(InnerLips, MoveWithTheirLipsBodies) {
-  // sample_face's inter-ocular distance is 80 px: lips open from 4 px, fully from 8, and a
-  // tolerance of 2.4 px on the upper inner edge of an open mouth.
+  // sample_face's inter-ocular distance is 80 px: lips open from 4 px, fully from 8, and an
+  // open mouth's inner edges are taken from 2 px off their lips' bodies, fully from 4.
   auto neutral = sample_face();
   for (const auto& c : kLipColumns) neutral[c[1]].y = neutral[c[0]].y;  // the lips meet
   auto moved = [&](float outer_up, float outer_low, float gap) {
@@ -397,18 +397,16 @@ TEST(InnerLips, MoveWithTheirLipsBodies) {
     EXPECT_FLOAT_EQ(lm[c[0]].y, neutral[c[0]].y) << c[0];
     EXPECT_FLOAT_EQ(lm[c[1]].y, neutral[c[1]].y) << c[1];
   }
-  // Open 10 px or more, the upper lip 1 px down: its inner edge seen 1.5 px further down stays with
-  // the lip's body, seen 5 px further it moves by what lies beyond the tolerance. The lower
-  // inner points stay where they were seen.
-  for (const float seen : {1.5f, 5.f}) {
-    lm = moved(1, 0, 16);
-    for (const auto& c : kLipColumns) lm[c[0]].y += 1 + seen;
-    const auto before = lm;
+  // Open 16 px (the lower lip down with the jaw), both lips 1 px further down: an inner edge
+  // seen 1.5 px further down stays with its lip's body (within 2 px of it), one seen 5 px
+  // further moves its point there (4 px or more), one seen 3 px further halfway.
+  for (const auto& [seen, moves] : {std::pair{1.5f, 0.f}, {5.f, 5.f}, {3.f, 1.5f}}) {
+    lm = moved(1, 17, 16);
+    for (const auto& c : kLipColumns) lm[c[0]].y += 1 + seen, lm[c[1]].y += 1 + seen;
     feri::move_with_lip_bodies(lm, neutral);
     for (const auto& c : kLipColumns) {
-      const float expected = neutral[c[0]].y + 1 + (seen > 2.4f ? seen - 2.4f : 0.f);
-      EXPECT_NEAR(lm[c[0]].y, expected, 1e-4) << c[0] << " seen " << seen;
-      EXPECT_FLOAT_EQ(lm[c[1]].y, before[c[1]].y) << c[1];
+      EXPECT_NEAR(lm[c[0]].y, neutral[c[0]].y + 1 + moves, 1e-4) << c[0] << " seen " << seen;
+      EXPECT_NEAR(lm[c[1]].y, neutral[c[1]].y + 17 + moves, 1e-4) << c[1] << " seen " << seen;
     }
   }
   // Too few landmarks, or a neutral frame of another size: nothing happens.
@@ -998,20 +996,16 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
   if (HasFatalFailure()) return;
   // Bars as in the first closed loop: RMS 1.5-2 times the error measured on this file
   // (noted after each bar), r >= 0.9, the slope at least 0.75 where 0.81 or more was
-  // measured. Where the tracker falls short, the bars only guard against a regression:
-  //  - The lower inner lip's middle and right midpoint (5, 11): dlib leads there, and
-  //    places the inner lip points poorly on the rendered mouth; the flow breaks over the
-  //    opening cavity. They are moved to the lips' colour edges (feri::refine_inner_lips),
-  //    but the lower lip's inner part, the photo's line of contact stretched open, reads as
-  //    not lip 1.5-3 px below the rendered edge: errors of 40-80 units at every opening.
-  //    Where the lips meet they move with their lips' bodies (feri::move_with_lip_bodies),
-  //    which lifted 10 from 0.740 to 0.918; following the lower outer lip where the mouth is
-  //    open too would read 5 / 11 at 0.93 / 0.96, but xface's streams, on which the tracker
-  //    loses the lower outer lip, lose up to 0.6 of r. The upper inner lip (4, 8, 9) moves
-  //    with its body open or closed: 0.886 / 0.851 / 0.767 before (the picture shows
-  //    nothing of pressed lips, and their upper inner edge reads 1-1.5 px off), 0.988 /
-  //    0.979 / 0.980 now, with the outer lip's slope (below). The renderer's own landmark
-  //    vertices read all six at r 1.000 (ClosedLoop.RendererLandmarksEncodeBack).
+  // measured. The inner lips (4, 5, 8-11) move with their lips' bodies
+  // (feri::move_with_lip_bodies); before, they read r 0.886 / 0.829 / 0.851 / 0.767 / 0.740
+  // / 0.774 (RMS 37-67): where the lips meet or press past each other the picture shows
+  // only the contact line, and where they part the inner edges read 1-3 px off the rendered
+  // vertices, most on the lower lip, whose inner part (the photo's line of contact
+  // stretched open) reads as not lip in refine_inner_lips' colours (errors of 40-80 units
+  // at every opening). With the lips' bodies only where the lips meet: 0.896 / 0.827 /
+  // 0.956 / 0.948 / 0.918 / 0.797. The renderer's own landmark vertices read all six at r
+  // 1.000 (ClosedLoop.RendererLandmarksEncodeBack). Their slopes are the outer lips'.
+  // Where the tracker falls short, the bars only guard against a regression:
   //  - The lower lids' slopes (21, 22, moving 1.1 px at 150 IRISD units on this face): the
   //    lid landmarks (0.78-0.82 even on the renderer's own vertices) and the one-euro
   //    smoothing of so small a motion. Their r and shift_jaw's (15) rest on the
@@ -1030,17 +1024,17 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
   //    (feri eval, geometry only, wrinkle-region SSIM 0.7127 -> 0.7028, PSNR 21.89 ->
   //    21.46 dB), so it keeps the 15 px window.
   const Bar bars[] = {{3, 30, 0.75},          // open_jaw: 18.5, r 0.994, slope 0.92
-                      {4, 60, 0.5},           // lower_t_midlip: 34.7, r 0.988, 0.59
+                      {4, 60, 0.5},           // lower_t_midlip: 34.8, r 0.988, 0.59
                       {51, 50, 0.55},         // lower_t_midlip_o: 31.3, r 0.995, 0.62
-                      {5, 100, 0.4, 0.75},    // raise_b_midlip: 65.5, r 0.827, 0.54
+                      {5, 85, 0.5},           // raise_b_midlip: 48.0, r 0.931, 0.60
                       {52, 85, 0.45},         // raise_b_midlip_o: 47.7, r 0.923, 0.62 (r 0.84 at the 0.1 tolerance)
                       {8, 50, 0.5},           // lower_t_lip_lm: 29.6, r 0.979, 0.60
                       {55, 50, 0.55},         // lower_t_lip_lm_o: 25.2, r 0.991, 0.65
-                      {9, 45, 0.5},           // lower_t_lip_rm: 26.8, r 0.980, 0.63
+                      {9, 45, 0.5},           // lower_t_lip_rm: 27.2, r 0.980, 0.62
                       {56, 50, 0.5},          // lower_t_lip_rm_o: 26.7, r 0.979, 0.64
-                      {10, 60, 0.75},         // raise_b_lip_lm: 33.4, r 0.918, 0.84
+                      {10, 50, 0.7},          // raise_b_lip_lm: 27.3, r 0.984, 0.79
                       {57, 35, 0.7},          // raise_b_lip_lm_o: 25.7, r 0.987, 0.80
-                      {11, 85, 0.55, 0.7},    // raise_b_lip_rm: 51.8, r 0.797, 0.72
+                      {11, 55, 0.65},         // raise_b_lip_rm: 30.7, r 0.946, 0.74
                       {58, 30, 0.75},         // raise_b_lip_rm_o: 18.6, r 0.995, 0.80
                       {15, 20, 0.75},         // shift_jaw: 6.6, r 0.996, 0.91
                       {21, 120, 0.2},         // close_b_l_eyelid: 70.1, r 0.926, 0.31
@@ -1144,15 +1138,15 @@ TEST(ClosedLoop, OtherToolsFapFiles) {
   // from the key frame too, feri/track.cpp), the lids 0.84 / 0.91 above and 0.53 / 0.69
   // below (0.85 / 0.85, 0.21 / 0.68 before), the brows 0.99-1.00, the lip corners' raise
   // 0.80-0.98; the head (every file turns it) roll 1.00, yaw 0.91, pitch 0.62 (a nod is 2 px
-  // of differential motion per 0.1 rad, see encode_track), the lower inner lip 0.51 / 0.38 /
-  // 0.45 (5, 10, 11; 0.27-0.32 before they moved with the lip's body where the lips meet).
+  // of differential motion per 0.1 rad, see encode_track), the lower inner lip 0.50 / 0.43 /
+  // 0.53 (5, 10, 11; 0.27-0.32 before they moved with the lip's body).
   // The guards sit 0.05-0.1 below. The rest is short of them: the corners' stretch (53, 54:
   // 0.86, 0.66), the lower outer lip most (52, 57, 58: -0.19-0.22). On a lower lip pulled 18 px
   // down in two frames (anger, frames 22-24) the flow fails its check and dlib's landmark
   // follows 6 px of it. Without the smoothing the jaw reads 0.99 there, but the upper inner
   // lips lose 0.07-0.13 (the one-euro filter's cutoff trades the one for the other).
-  const std::map<int, double> guards = {{3, 0.85},  {4, 0.8},   {5, 0.45},  {8, 0.8},   {9, 0.8},   {10, 0.3},
-                                        {11, 0.4},  {19, 0.8},  {20, 0.8},  {21, 0.45}, {22, 0.6},  {31, 0.95},
+  const std::map<int, double> guards = {{3, 0.85},  {4, 0.8},   {5, 0.45},  {8, 0.8},   {9, 0.8},   {10, 0.35},
+                                        {11, 0.45}, {19, 0.8},  {20, 0.8},  {21, 0.45}, {22, 0.6},  {31, 0.95},
                                         {32, 0.95}, {33, 0.95}, {34, 0.95}, {37, 0.95}, {38, 0.95}, {48, 0.55},
                                         {49, 0.85}, {50, 0.95}, {51, 0.8},  {55, 0.75}, {56, 0.8},  {59, 0.9},
                                         {60, 0.7}};
