@@ -31,7 +31,10 @@ constexpr float kStep = 0.25f;     // profile sampling, pixels
 constexpr float kThreshold = 3.f;  // colour distance (lip standard deviations) that is not lip
 constexpr float kMinSigma = 4.f;   // YCrCb levels: the floor of the lip colour's spread
 constexpr double kMinOpening = 0.05;  // inter-ocular distances: thinner is the line where the lips meet
-constexpr double kLipBodyTolerance = 0.025;  // inter-ocular distances (move_with_lip_bodies)
+// move_with_lip_bodies: the weight of the picture's inner lip point against its lip's body,
+// and how far apart (inter-ocular distances) the two tell that the body has lost the lip.
+constexpr float kLipBodyPicture = 0.35f;
+constexpr double kLipBodyLost = 0.05;
 
 // Bilinear sample of a CV_32FC3 image, the mean of the columns x-1, x, x+1 (the lip line's
 // texture and the codec's noise averaged a little across).
@@ -206,25 +209,28 @@ const std::vector<LipColumn>& lip_columns() {
 void move_with_lip_bodies(std::vector<cv::Point2f>& lm, std::span<const cv::Point2f> neutral) {
   if (lm.size() != size_t(render::kNumLandmarks) || neutral.size() != lm.size()) return;
   const float iod = float(inter_ocular(lm));
-  const float min_opening = std::max(1.f, float(kMinOpening * iod)), tolerance = float(kLipBodyTolerance * iod);
+  const float min_opening = std::max(1.f, float(kMinOpening * iod)), lost = float(kLipBodyLost * iod);
+  // The picture's point and the body's, weighed; with `lost`, the picture's alone once they
+  // lie kLipBodyLost apart or more (from there on, fully from 1.5 times as far).
+  auto weigh = [&](float seen, float body, bool with_lost) {
+    const float d = seen - body;
+    const float w = with_lost ? std::clamp((std::fabs(d) - lost) / (0.5f * lost), 0.f, 1.f) : 0.f;
+    return body + (kLipBodyPicture + (1 - kLipBodyPicture) * w) * d;
+  };
   for (const LipColumn& c : lip_columns()) {
     cv::Point2f &up = lm[c.inner_upper], &low = lm[c.inner_lower];
     // Where each inner point would be had it moved as its outer counterpart did.
     const float body_up = neutral[c.inner_upper].y + lm[c.outer_upper].y - neutral[c.outer_upper].y;
     const float body_low = neutral[c.inner_lower].y + lm[c.outer_lower].y - neutral[c.outer_lower].y;
-    // Closed: each inner point on its side of the contact line or past it.
-    const float closed_up = std::max(up.y, body_up), closed_low = std::min(low.y, body_low);
-    // Open: the edge in the picture and the body are two estimates of the point. Near each
-    // other, the body is taken (the edge is the fainter one); far apart, one of them has
-    // lost the lip, which the outer lower lip's flow does far more often than the inner
-    // edge errs, so the picture's edge is taken; a blend in between.
-    auto open_at = [&](float seen, float body) {
-      const float d = seen - body, far = std::clamp((std::fabs(d) - tolerance) / tolerance, 0.f, 1.f);
-      return body + far * d;
-    };
+    // Closed, the picture's point is the contact line: each inner point on its side of it,
+    // or past it towards its body. Open, far from its body, the outer point's flow has
+    // lost the lip (the outer lower lip on xface's streams) more often than the inner edge.
+    const float closed_up = std::max(up.y, weigh(up.y, body_up, false));
+    const float closed_low = std::min(low.y, weigh(low.y, body_low, false));
+    const float open_up = weigh(up.y, body_up, true), open_low = weigh(low.y, body_low, true);
     const float open = std::clamp((low.y - up.y - min_opening) / min_opening, 0.f, 1.f);
-    up.y = open * open_at(up.y, body_up) + (1 - open) * closed_up;
-    low.y = open * open_at(low.y, body_low) + (1 - open) * closed_low;
+    up.y = open * open_up + (1 - open) * closed_up;
+    low.y = open * open_low + (1 - open) * closed_low;
   }
 }
 

@@ -121,20 +121,19 @@ InnerLipEdges inner_lip_edges(const cv::Mat& ycc, const LipColour& upper, const 
 // (within 1.5 spreads); not at all where the edges are less than 0.05 inter-ocular
 // distances apart (the line where closed lips meet), fully from 0.1 on.
 void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& landmarks);
-// The inner lip middles and midpoints of stabilised landmarks (encode_track) moved as parts
-// of their lips' bodies: each inner point's displacement from the neutral frame is taken to
-// be its outer counterpart's (the FAP of the same name with "_o": lower_t_midlip and
-// lower_t_midlip_o), as far as the picture allows. Where the lips meet, the picture shows
-// only the line of contact, not how far each inner edge moved: pressed lips pass each other
-// in MPEG-4's terms (lower_t_midlip and raise_b_midlip both positive), and so the upper
-// inner point goes no higher than the contact line and no lower than its lip's body, the
-// lower one likewise. Where the lips part (from 0.05 inter-ocular distances, fully from 0.1,
-// as refine_inner_lips), an inner edge seen within 0.025 of the body's place leaves the
-// point there (the inner edges read 1-3 px off the rendered vertices: the lower lip's inner
-// part, the photo's line of contact stretched open, reads as not lip), one seen from 0.05
-// away moves it all the way (the outer lower lip's flow has lost the lip: on xface's
-// streams the tracker's least sure point), with a blend between. Other tools' streams move
-// the inner lips with the outer ones (r 0.74-1.00 between the pairs in xface's four files).
+// The inner lip middles and midpoints of stabilised landmarks (encode_track) moved towards
+// their lips' bodies: where each inner point would be had it moved from the neutral frame as
+// its outer counterpart did (the FAP of the same name with "_o": lower_t_midlip and
+// lower_t_midlip_o). The picture's point weighs 0.35 against the body's: the inner edges
+// read 1-3 px off the rendered vertices (the lower lip's inner part, the photo's line of
+// contact stretched open, reads as not lip), and lips mostly move as bodies (xface's
+// streams move each inner point with its outer one, r 0.74-1.00). Where the lips meet, the
+// picture shows only the line of contact: each inner point stays on its side of it or
+// passes it towards its body (pressed lips pass each other in MPEG-4's terms,
+// lower_t_midlip and raise_b_midlip both positive). Where they part (from 0.05 inter-ocular
+// distances, fully from 0.1, as refine_inner_lips), an inner edge seen 0.05 or more from its
+// body's place (fully from 0.075) is taken alone: the outer point's flow has lost the lip,
+// as it does on the lower lip of xface's streams.
 void move_with_lip_bodies(std::vector<cv::Point2f>& stabilised, std::span<const cv::Point2f> neutral);
 
 // ---------------------------------------------------------------------------------------

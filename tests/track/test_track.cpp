@@ -371,9 +371,9 @@ TEST(InnerLips, ClosedMouthAndImageEdgesLeaveThePointsAlone) {
 // FAPs 4/5 (and 51/52), 8/10 (55/57), 9/11 (56/58).
 constexpr size_t kLipColumns[3][4] = {{62, 66, 51, 57}, {63, 65, 53, 56}, {61, 67, 49, 58}};
 
-TEST(InnerLips, MoveWithTheirLipsBodies) {
+TEST(InnerLips, MoveTowardsTheirLipsBodies) {
   // sample_face's inter-ocular distance is 80 px: lips open from 4 px, fully from 8, and an
-  // open mouth's inner edges are taken from 2 px off their lips' bodies, fully from 4.
+  // open mouth's inner edges are taken alone from 4 px off their lips' bodies, fully from 6.
   auto neutral = sample_face();
   for (const auto& c : kLipColumns) neutral[c[1]].y = neutral[c[0]].y;  // the lips meet
   auto moved = [&](float outer_up, float outer_low, float gap) {
@@ -382,12 +382,12 @@ TEST(InnerLips, MoveWithTheirLipsBodies) {
     return lm;
   };
   // Pressed: the outer lips come 3 and 2 px nearer, the contact line stays. The inner
-  // points move with their lips, past each other.
+  // points pass each other, 0.65 of the way to their bodies.
   auto lm = moved(3, -2, 0);
   feri::move_with_lip_bodies(lm, neutral);
   for (const auto& c : kLipColumns) {
-    EXPECT_FLOAT_EQ(lm[c[0]].y, neutral[c[0]].y + 3) << c[0];
-    EXPECT_FLOAT_EQ(lm[c[1]].y, neutral[c[1]].y - 2) << c[1];
+    EXPECT_NEAR(lm[c[0]].y, neutral[c[0]].y + 0.65f * 3, 1e-4) << c[0];
+    EXPECT_NEAR(lm[c[1]].y, neutral[c[1]].y - 0.65f * 2, 1e-4) << c[1];
   }
   // Still closed while the outer lips move apart (thicker lips): the inner points stay on
   // the contact line, which the picture shows.
@@ -397,10 +397,10 @@ TEST(InnerLips, MoveWithTheirLipsBodies) {
     EXPECT_FLOAT_EQ(lm[c[0]].y, neutral[c[0]].y) << c[0];
     EXPECT_FLOAT_EQ(lm[c[1]].y, neutral[c[1]].y) << c[1];
   }
-  // Open 16 px (the lower lip down with the jaw), both lips 1 px further down: an inner edge
-  // seen 1.5 px further down stays with its lip's body (within 2 px of it), one seen 5 px
-  // further moves its point there (4 px or more), one seen 3 px further halfway.
-  for (const auto& [seen, moves] : {std::pair{1.5f, 0.f}, {5.f, 5.f}, {3.f, 1.5f}}) {
+  // Open 16 px (the lower lip down with the jaw), both outer lips 1 px further down, the
+  // inner edges seen further still: 2 px, weighed; 8 px, taken alone (the bodies have lost
+  // the lips); 5 px, halfway between the two.
+  for (const auto& [seen, moves] : {std::pair{2.f, 0.35f * 2}, {8.f, 8.f}, {5.f, 0.5f * (0.35f * 5 + 5)}}) {
     lm = moved(1, 17, 16);
     for (const auto& c : kLipColumns) lm[c[0]].y += 1 + seen, lm[c[1]].y += 1 + seen;
     feri::move_with_lip_bodies(lm, neutral);
@@ -996,15 +996,15 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
   if (HasFatalFailure()) return;
   // Bars as in the first closed loop: RMS 1.5-2 times the error measured on this file
   // (noted after each bar), r >= 0.9, the slope at least 0.75 where 0.81 or more was
-  // measured. The inner lips (4, 5, 8-11) move with their lips' bodies
-  // (feri::move_with_lip_bodies); before, they read r 0.886 / 0.829 / 0.851 / 0.767 / 0.740
-  // / 0.774 (RMS 37-67): where the lips meet or press past each other the picture shows
-  // only the contact line, and where they part the inner edges read 1-3 px off the rendered
-  // vertices, most on the lower lip, whose inner part (the photo's line of contact
-  // stretched open) reads as not lip in refine_inner_lips' colours (errors of 40-80 units
-  // at every opening). With the lips' bodies only where the lips meet: 0.896 / 0.827 /
-  // 0.956 / 0.948 / 0.918 / 0.797. The renderer's own landmark vertices read all six at r
-  // 1.000 (ClosedLoop.RendererLandmarksEncodeBack). Their slopes are the outer lips'.
+  // measured. The inner lips (4, 5, 8-11) move towards their lips' bodies
+  // (feri::move_with_lip_bodies), which this file moves with them; before, they read r
+  // 0.886 / 0.829 / 0.851 / 0.767 / 0.740 / 0.774 (RMS 37-67): where the lips meet or press
+  // past each other the picture shows only the contact line, and where they part the inner
+  // edges read 1-3 px off the rendered vertices, most on the lower lip, whose inner part
+  // (the photo's line of contact stretched open) reads as not lip in refine_inner_lips'
+  // colours (errors of 40-80 units at every opening). ClosedLoop.InnerLipsApartFromTheOuterOnes
+  // holds what remains when they do not move together. The renderer's own landmark
+  // vertices read all six at r 1.000 (ClosedLoop.RendererLandmarksEncodeBack).
   // Where the tracker falls short, the bars only guard against a regression:
   //  - The lower lids' slopes (21, 22, moving 1.1 px at 150 IRISD units on this face): the
   //    lid landmarks (0.78-0.82 even on the renderer's own vertices) and the one-euro
@@ -1024,17 +1024,17 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
   //    (feri eval, geometry only, wrinkle-region SSIM 0.7127 -> 0.7028, PSNR 21.89 ->
   //    21.46 dB), so it keeps the 15 px window.
   const Bar bars[] = {{3, 30, 0.75},          // open_jaw: 18.5, r 0.994, slope 0.92
-                      {4, 60, 0.5},           // lower_t_midlip: 34.8, r 0.988, 0.59
+                      {4, 60, 0.45},          // lower_t_midlip: 38.5, r 0.976, 0.55
                       {51, 50, 0.55},         // lower_t_midlip_o: 31.3, r 0.995, 0.62
-                      {5, 85, 0.5},           // raise_b_midlip: 48.0, r 0.931, 0.60
+                      {5, 85, 0.45},          // raise_b_midlip: 51.6, r 0.917, 0.57
                       {52, 85, 0.45},         // raise_b_midlip_o: 47.7, r 0.923, 0.62 (r 0.84 at the 0.1 tolerance)
-                      {8, 50, 0.5},           // lower_t_lip_lm: 29.6, r 0.979, 0.60
+                      {8, 50, 0.45},          // lower_t_lip_lm: 31.1, r 0.955, 0.57
                       {55, 50, 0.55},         // lower_t_lip_lm_o: 25.2, r 0.991, 0.65
-                      {9, 45, 0.5},           // lower_t_lip_rm: 27.2, r 0.980, 0.62
+                      {9, 50, 0.45},          // lower_t_lip_rm: 33.0, r 0.986, 0.53
                       {56, 50, 0.5},          // lower_t_lip_rm_o: 26.7, r 0.979, 0.64
-                      {10, 50, 0.7},          // raise_b_lip_lm: 27.3, r 0.984, 0.79
+                      {10, 50, 0.6},          // raise_b_lip_lm: 30.4, r 0.961, 0.70
                       {57, 35, 0.7},          // raise_b_lip_lm_o: 25.7, r 0.987, 0.80
-                      {11, 55, 0.65},         // raise_b_lip_rm: 30.7, r 0.946, 0.74
+                      {11, 55, 0.6},          // raise_b_lip_rm: 32.8, r 0.923, 0.72
                       {58, 30, 0.75},         // raise_b_lip_rm_o: 18.6, r 0.995, 0.80
                       {15, 20, 0.75},         // shift_jaw: 6.6, r 0.996, 0.91
                       {21, 120, 0.2},         // close_b_l_eyelid: 70.1, r 0.926, 0.31
@@ -1049,6 +1049,56 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
                       {64, 35, 0.45}};        // bend_nose: 17.1, r 0.989, 0.60
   expect_recovered(s, back, bars, "closed loop 2");
   if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
+}
+
+// The second file's lips with the inner and the outer points apart, as lips that thicken
+// and thin do: the inner lips alone (the outer still), then the outer lips alone. The
+// inner lips lean on their lips' bodies (feri::move_with_lip_bodies), which the second file
+// moves with them; here the bars guard what the picture alone still shows of them.
+TEST(ClosedLoop, InnerLipsApartFromTheOuterOnes) {
+  if (std::string why; !closed_loop_available(why)) GTEST_SKIP() << why;
+  const int inner[] = {4, 5, 8, 9, 10, 11}, outer[] = {51, 52, 55, 56, 57, 58};
+  auto without = [](std::span<const int> faps) {
+    fap::Stream s = second_loop_stream();
+    for (fap::Frame& f : s.frames)
+      for (int k : faps) f.mask.reset(size_t(k - 1)), f.v[size_t(k - 1)] = 0;
+    return s;
+  };
+  {
+    const fs::path d = temp_dir() / "loop-inner";
+    const fap::Stream s = without(outer);
+    fap::Stream back;
+    render_and_track(s, d, back);
+    if (HasFatalFailure()) return;
+    // Measured r 0.65-0.77, RMS 59-81 units, slopes 0.09-0.11 above and 0.26-0.34 below:
+    // the picture's weight, 0.35, times what it reads. With the picture alone: r 0.69-0.86,
+    // slopes 0.31-0.62; with the bodies taken whenever the picture lay within 0.025
+    // inter-ocular distances of them: r -0.62-0.66, slopes -0.05-0.45.
+    const Bar bars[] = {{4, 110, 0.05, 0.6}, {5, 120, 0.15, 0.55}, {8, 90, 0.05, 0.65},
+                        {9, 95, 0.05, 0.55}, {10, 95, 0.15, 0.65}, {11, 95, 0.15, 0.55}};
+    expect_recovered(s, back, bars, "inner lips alone");
+    if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
+  }
+  {
+    const fs::path d = temp_dir() / "loop-outer";
+    const fap::Stream s = without(inner);
+    fap::Stream back;
+    render_and_track(s, d, back);
+    if (HasFatalFailure()) return;
+    const Bar bars[] = {{51, 60, 0.5}, {52, 70, 0.45}, {55, 50, 0.5}, {56, 50, 0.5}, {57, 40, 0.7}, {58, 30, 0.7}};
+    expect_recovered(s, back, bars, "outer lips alone");
+    // The inner lips, still in the file, follow their bodies partly: RMS 21-49 units
+    // (12-36 with the picture alone).
+    const std::pair<int, double> still[] = {{4, 45}, {5, 60}, {8, 35}, {9, 50}, {10, 75}, {11, 65}};
+    for (const auto& [k, bar] : still) {
+      double rms = 0;
+      for (const fap::Frame& f : back.frames) rms += f.value(k) * f.value(k);
+      rms = std::sqrt(rms / double(back.frames.size()));
+      std::printf("outer lips alone: still FAP %d (%s): rms %.1f units\n", k, fap::fap_info(k).name, rms);
+      EXPECT_LE(rms, bar) << "FAP " << k << " " << fap::fap_info(k).name;
+    }
+    if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
+  }
 }
 
 // Head pitch (48), which neither file above moves: the head nods 0.1 rad (5.7 degrees)
@@ -1133,20 +1183,20 @@ TEST(ClosedLoop, OtherToolsFapFiles) {
   }
   if (looped == 0) GTEST_SKIP() << shared << " has no FAP file of 25 frames/s and 40 frames";
   // Measured on xface's four files (least r over the files that move the FAP): open_jaw
-  // 0.91, the upper inner lip 0.87-0.90 (0.82-0.87 before it moved with its lip's body,
+  // 0.91, the upper inner lip 0.88-0.89 (0.82-0.87 before it moved towards its lip's body,
   // feri::move_with_lip_bodies), the upper outer lip 0.83-0.89 (0.16-0.44 before it flowed
   // from the key frame too, feri/track.cpp), the lids 0.84 / 0.91 above and 0.53 / 0.69
   // below (0.85 / 0.85, 0.21 / 0.68 before), the brows 0.99-1.00, the lip corners' raise
   // 0.80-0.98; the head (every file turns it) roll 1.00, yaw 0.91, pitch 0.62 (a nod is 2 px
-  // of differential motion per 0.1 rad, see encode_track), the lower inner lip 0.50 / 0.43 /
-  // 0.53 (5, 10, 11; 0.27-0.32 before they moved with the lip's body).
+  // of differential motion per 0.1 rad, see encode_track), the lower inner lip 0.43 / 0.49 /
+  // 0.49 (5, 10, 11; 0.27-0.32 before they moved towards the lip's body).
   // The guards sit 0.05-0.1 below. The rest is short of them: the corners' stretch (53, 54:
   // 0.86, 0.66), the lower outer lip most (52, 57, 58: -0.19-0.22). On a lower lip pulled 18 px
   // down in two frames (anger, frames 22-24) the flow fails its check and dlib's landmark
   // follows 6 px of it. Without the smoothing the jaw reads 0.99 there, but the upper inner
   // lips lose 0.07-0.13 (the one-euro filter's cutoff trades the one for the other).
-  const std::map<int, double> guards = {{3, 0.85},  {4, 0.8},   {5, 0.45},  {8, 0.8},   {9, 0.8},   {10, 0.35},
-                                        {11, 0.45}, {19, 0.8},  {20, 0.8},  {21, 0.45}, {22, 0.6},  {31, 0.95},
+  const std::map<int, double> guards = {{3, 0.85},  {4, 0.8},   {5, 0.35},  {8, 0.8},   {9, 0.8},   {10, 0.4},
+                                        {11, 0.4},  {19, 0.8},  {20, 0.8},  {21, 0.45}, {22, 0.6},  {31, 0.95},
                                         {32, 0.95}, {33, 0.95}, {34, 0.95}, {37, 0.95}, {38, 0.95}, {48, 0.55},
                                         {49, 0.85}, {50, 0.95}, {51, 0.8},  {55, 0.75}, {56, 0.8},  {59, 0.9},
                                         {60, 0.7}};
