@@ -31,7 +31,7 @@ constexpr float kStep = 0.25f;     // profile sampling, pixels
 constexpr float kThreshold = 3.f;  // colour distance (lip standard deviations) that is not lip
 constexpr float kMinSigma = 4.f;   // YCrCb levels: the floor of the lip colour's spread
 constexpr double kMinOpening = 0.05;  // inter-ocular distances: thinner is the line where the lips meet
-// move_with_lip_bodies: the weight of the picture's inner lip point against its lip's body,
+// move_towards_lip_bodies: the weight of the picture's inner lip point against its lip's body,
 // and how far apart (inter-ocular distances) the two tell that the body has lost the lip.
 constexpr float kLipBodyPicture = 0.35f;
 constexpr double kLipBodyLost = 0.05;
@@ -206,12 +206,12 @@ const std::vector<LipColumn>& lip_columns() {
 
 }  // namespace
 
-void move_with_lip_bodies(std::vector<cv::Point2f>& lm, std::span<const cv::Point2f> neutral) {
+void move_towards_lip_bodies(std::vector<cv::Point2f>& lm, std::span<const cv::Point2f> neutral) {
   if (lm.size() != size_t(render::kNumLandmarks) || neutral.size() != lm.size()) return;
   const float iod = float(inter_ocular(lm));
   const float min_opening = std::max(1.f, float(kMinOpening * iod)), lost = float(kLipBodyLost * iod);
-  // The picture's point and the body's, weighed; with `lost`, the picture's alone once they
-  // lie kLipBodyLost apart or more (from there on, fully from 1.5 times as far).
+  // The picture's point weighed against the body's; with_lost, moving over to the picture's
+  // alone as the two lie from kLipBodyLost to 1.5 times that apart.
   auto weigh = [&](float seen, float body, bool with_lost) {
     const float d = seen - body;
     const float w = with_lost ? std::clamp((std::fabs(d) - lost) / (0.5f * lost), 0.f, 1.f) : 0.f;

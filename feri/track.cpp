@@ -1113,7 +1113,7 @@ Encoded encode_track(const Track& track, int64_t neutral, bool round) {
       // closed loop open_jaw r 0.85 -> 0.97, franck open_jaw vs lip gap 0.935 -> 0.950).
       const RelativePose turn = pose->fit(f.landmarks, false);
       std::vector<cv::Point2f> stabilised = pose->stabilise(f.landmarks, turn);
-      move_with_lip_bodies(stabilised, n.landmarks);
+      move_towards_lip_bodies(stabilised, n.landmarks);
       fap::FeaturePoints cur = feature_points_from_landmarks(stabilised);
       const fap::Frame first = fap::encode_displacements(nfp, cur, out.fapu, eo);
       for (const auto& [k, influences] : carriers) {

@@ -12,8 +12,8 @@
 //
 // Encoding: each frame is stabilised to the neutral frame's pose (roll, scale, position and
 // the head turn undone, the turn through the mesh template's depths: NeutralPose, the
-// renderer's own model), its inner lip points move with their lips' bodies where the
-// picture cannot show them (move_with_lip_bodies), its landmarks become MPEG-4 feature points
+// renderer's own model), its inner lip points move towards their lips' bodies
+// (move_towards_lip_bodies), its landmarks become MPEG-4 feature points
 // (spec/landmark-feature-points.tsv) and fap::encode_displacements turns them into FAPs,
 // after the displacement that the jaw and eyelid FAPs carry onto other points
 // (spec/fap-influence.tsv) is taken off those points, so that rendering the FAPs moves each
@@ -134,7 +134,7 @@ void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& landmarks);
 // distances, fully from 0.1, as refine_inner_lips), an inner edge seen 0.05 or more from its
 // body's place (fully from 0.075) is taken alone: the outer point's flow has lost the lip,
 // as it does on the lower lip of xface's streams.
-void move_with_lip_bodies(std::vector<cv::Point2f>& stabilised, std::span<const cv::Point2f> neutral);
+void move_towards_lip_bodies(std::vector<cv::Point2f>& stabilised, std::span<const cv::Point2f> neutral);
 
 // ---------------------------------------------------------------------------------------
 // Tracking

@@ -384,7 +384,7 @@ TEST(InnerLips, MoveTowardsTheirLipsBodies) {
   // Pressed: the outer lips come 3 and 2 px nearer, the contact line stays. The inner
   // points pass each other, 0.65 of the way to their bodies.
   auto lm = moved(3, -2, 0);
-  feri::move_with_lip_bodies(lm, neutral);
+  feri::move_towards_lip_bodies(lm, neutral);
   for (const auto& c : kLipColumns) {
     EXPECT_NEAR(lm[c[0]].y, neutral[c[0]].y + 0.65f * 3, 1e-4) << c[0];
     EXPECT_NEAR(lm[c[1]].y, neutral[c[1]].y - 0.65f * 2, 1e-4) << c[1];
@@ -392,7 +392,7 @@ TEST(InnerLips, MoveTowardsTheirLipsBodies) {
   // Still closed while the outer lips move apart (thicker lips): the inner points stay on
   // the contact line, which the picture shows.
   lm = moved(-2, 2, 0);
-  feri::move_with_lip_bodies(lm, neutral);
+  feri::move_towards_lip_bodies(lm, neutral);
   for (const auto& c : kLipColumns) {
     EXPECT_FLOAT_EQ(lm[c[0]].y, neutral[c[0]].y) << c[0];
     EXPECT_FLOAT_EQ(lm[c[1]].y, neutral[c[1]].y) << c[1];
@@ -403,7 +403,7 @@ TEST(InnerLips, MoveTowardsTheirLipsBodies) {
   for (const auto& [seen, moves] : {std::pair{2.f, 0.35f * 2}, {8.f, 8.f}, {5.f, 0.5f * (0.35f * 5 + 5)}}) {
     lm = moved(1, 17, 16);
     for (const auto& c : kLipColumns) lm[c[0]].y += 1 + seen, lm[c[1]].y += 1 + seen;
-    feri::move_with_lip_bodies(lm, neutral);
+    feri::move_towards_lip_bodies(lm, neutral);
     for (const auto& c : kLipColumns) {
       EXPECT_NEAR(lm[c[0]].y, neutral[c[0]].y + 1 + moves, 1e-4) << c[0] << " seen " << seen;
       EXPECT_NEAR(lm[c[1]].y, neutral[c[1]].y + 17 + moves, 1e-4) << c[1] << " seen " << seen;
@@ -411,11 +411,11 @@ TEST(InnerLips, MoveTowardsTheirLipsBodies) {
   }
   // Too few landmarks, or a neutral frame of another size: nothing happens.
   std::vector<cv::Point2f> few(10);
-  feri::move_with_lip_bodies(few, neutral);
+  feri::move_towards_lip_bodies(few, neutral);
   EXPECT_EQ(few, std::vector<cv::Point2f>(10));
   lm = moved(3, -2, 0);
   const auto before = lm;
-  feri::move_with_lip_bodies(lm, std::span(neutral).first(20));
+  feri::move_towards_lip_bodies(lm, std::span(neutral).first(20));
   EXPECT_EQ(lm, before);
 }
 
@@ -997,7 +997,7 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
   // Bars as in the first closed loop: RMS 1.5-2 times the error measured on this file
   // (noted after each bar), r >= 0.9, the slope at least 0.75 where 0.81 or more was
   // measured. The inner lips (4, 5, 8-11) move towards their lips' bodies
-  // (feri::move_with_lip_bodies), which this file moves with them; before, they read r
+  // (feri::move_towards_lip_bodies), which this file moves with them; before, they read r
   // 0.886 / 0.829 / 0.851 / 0.767 / 0.740 / 0.774 (RMS 37-67): where the lips meet or press
   // past each other the picture shows only the contact line, and where they part the inner
   // edges read 1-3 px off the rendered vertices, most on the lower lip, whose inner part
@@ -1053,7 +1053,7 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
 
 // The second file's lips with the inner and the outer points apart, as lips that thicken
 // and thin do: the inner lips alone (the outer still), then the outer lips alone. The
-// inner lips lean on their lips' bodies (feri::move_with_lip_bodies), which the second file
+// inner lips lean on their lips' bodies (feri::move_towards_lip_bodies), which the second file
 // moves with them; here the bars guard what the picture alone still shows of them.
 TEST(ClosedLoop, InnerLipsApartFromTheOuterOnes) {
   if (std::string why; !closed_loop_available(why)) GTEST_SKIP() << why;
@@ -1184,7 +1184,7 @@ TEST(ClosedLoop, OtherToolsFapFiles) {
   if (looped == 0) GTEST_SKIP() << shared << " has no FAP file of 25 frames/s and 40 frames";
   // Measured on xface's four files (least r over the files that move the FAP): open_jaw
   // 0.91, the upper inner lip 0.88-0.89 (0.82-0.87 before it moved towards its lip's body,
-  // feri::move_with_lip_bodies), the upper outer lip 0.83-0.89 (0.16-0.44 before it flowed
+  // feri::move_towards_lip_bodies), the upper outer lip 0.83-0.89 (0.16-0.44 before it flowed
   // from the key frame too, feri/track.cpp), the lids 0.84 / 0.91 above and 0.53 / 0.69
   // below (0.85 / 0.85, 0.21 / 0.68 before), the brows 0.99-1.00, the lip corners' raise
   // 0.80-0.98; the head (every file turns it) roll 1.00, yaw 0.91, pitch 0.62 (a nod is 2 px
