@@ -36,6 +36,14 @@ constexpr double kMinOpening = 0.05;  // inter-ocular distances: thinner is the 
 constexpr float kLipBodyPicture = 0.35f;
 constexpr double kLipBodyLost = 0.05;
 
+// How open a column of the mouth is, 0 to 1, from the gap between its inner lip edges:
+// closed below kMinOpening inter-ocular distances (the line where the lips meet), fully
+// open from twice that, so that a mouth at the threshold does not jitter.
+float openness(float gap, double iod) {
+  const float min_opening = std::max(1.f, float(kMinOpening * iod));  // pixels
+  return std::clamp((gap - min_opening) / min_opening, 0.f, 1.f);
+}
+
 // Bilinear sample of a CV_32FC3 image, the mean of the columns x-1, x, x+1 (the lip line's
 // texture and the codec's noise averaged a little across).
 cv::Vec3f sample(const cv::Mat& img, float x, float y) {
@@ -149,7 +157,7 @@ void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& lm) {
   std::vector<cv::Point2f> local(lm.size());
   for (size_t i = 0; i < lm.size(); ++i) local[i] = lm[i] - o;
   const LipColour upper = lip_colour(ycc, local, false), lower = lip_colour(ycc, local, true);
-  const float min_opening = std::max(1.f, float(kMinOpening * inter_ocular(lm)));  // pixels
+  const double iod = inter_ocular(lm);
   for (const auto& c : kColumns) {
     cv::Point2f& up = lm[size_t(c[1])];
     cv::Point2f& low = lm[size_t(c[2])];
@@ -162,10 +170,10 @@ void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& lm) {
     // spreads: there the colour's edges lie inside dlib's, which are right).
     // The dark line between closed lips is no opening either (franck's is 1-3 px: read as
     // one, it moved his closed upper inner lip up by as much, and the auto neutral frame
-    // went from a closed mouth to a faint smile): the points move from openings of
-    // min_opening on, fully from twice that, so a mouth at the threshold does not jitter.
+    // went from a closed mouth to a faint smile): the points move as far as the column is
+    // open (openness).
     if (e.open) {
-      const float w = std::clamp((e.lower - e.upper - min_opening) / min_opening, 0.f, 1.f);
+      const float w = openness(e.lower - e.upper, iod);
       if (e.upper + o.y < up.y || e.upper_doubt < kThreshold / 2) up.y += (e.upper + o.y - up.y) * w;
       if (e.lower + o.y > low.y || e.lower_doubt < kThreshold / 2) low.y += (e.lower + o.y - low.y) * w;
     }
@@ -209,7 +217,7 @@ const std::vector<LipColumn>& lip_columns() {
 void move_towards_lip_bodies(std::vector<cv::Point2f>& lm, std::span<const cv::Point2f> neutral) {
   if (lm.size() != size_t(render::kNumLandmarks) || neutral.size() != lm.size()) return;
   const float iod = float(inter_ocular(lm));
-  const float min_opening = std::max(1.f, float(kMinOpening * iod)), lost = float(kLipBodyLost * iod);
+  const float lost = float(kLipBodyLost * iod);
   // The picture's point weighed against the body's; with_lost, moving over to the picture's
   // alone as the two lie from kLipBodyLost to 1.5 times that apart.
   auto weigh = [&](float seen, float body, bool with_lost) {
@@ -228,7 +236,7 @@ void move_towards_lip_bodies(std::vector<cv::Point2f>& lm, std::span<const cv::P
     const float closed_up = std::max(up.y, weigh(up.y, body_up, false));
     const float closed_low = std::min(low.y, weigh(low.y, body_low, false));
     const float open_up = weigh(up.y, body_up, true), open_low = weigh(low.y, body_low, true);
-    const float open = std::clamp((low.y - up.y - min_opening) / min_opening, 0.f, 1.f);
+    const float open = openness(low.y - up.y, iod);
     up.y = open * open_up + (1 - open) * closed_up;
     low.y = open * open_low + (1 - open) * closed_low;
   }
