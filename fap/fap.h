@@ -6,6 +6,7 @@
 #include <array>
 #include <bitset>
 #include <cstdint>
+#include <cstdio>
 #include <functional>
 #include <map>
 #include <memory>
@@ -287,5 +288,122 @@ Frame encode_displacements(const FeaturePoints& neutral, const FeaturePoints& cu
 double encode_rotation(int fap, double radians, EncodeOptions options = {});
 // The displacement one FAP value makes at its feature point, in the face frame.
 Vec3 displacement(int fap, double value, const Fapu& fapu);
+
+// ---------------------------------------------------------------------------------------
+// The binary MPEG-4 FBA bitstream (ISO/IEC 14496-2 face object; spec/fba-format.md)
+
+struct FbaOptions {
+  int fap_quant = 1;       // 0..31; 0 is lossless for whole values
+  int intra_every = 0;     // an intra plane at least every N frames; 0: at frame 0 and mask changes only
+  bool new_ranges = true;  // send the tightest ranges (false: the table's default ranges)
+  bool time_code = true;   // a time code in every intra plane
+  bool frame_rate = true;  // the frame rate in every intra plane (false: decoders assume 25)
+  int partial_mask_type = 1;  // fap_mask_type written for a group sent in part: 1 or 2
+  int lookahead = 1024;    // frames buffered to choose ranges (memory stays flat)
+};
+
+// Counts of what the encoder had to change to fit the bitstream.
+struct FbaEncodeReport {
+  int64_t frames = 0, intra_planes = 0, predictive_planes = 0, bits = 0, stuffing_bits = 0;
+  int64_t clamped_fap12 = 0;     // FAP 1/2 fields outside their ranges, clamped
+  bool rate_approximated = false;  // the rate has no exact FBA code: the nearest one is sent
+};
+
+// Writes an FBA stream to a C stdio stream, a frame at a time. Frame numbers are renumbered
+// from 0; gaps between increasing input numbers become skip_frames. Throws
+// std::invalid_argument for what the bitstream cannot carry (naming the frame and FAP).
+class FbaWriter {
+ public:
+  FbaWriter(std::FILE* out, FbaOptions options = {});  // out may be null: bytes() collects
+  ~FbaWriter();
+  void header(const Header& h);  // the rate; the rest has no place in the bitstream
+  void frame(const Frame& f);
+  void flush();  // encodes what is buffered and ends the stream (once); throws on write errors
+  const FbaEncodeReport& report() const;
+  std::string& bytes();  // the stream when out is null
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+std::string write_fba(const Stream& s, FbaOptions options = {});
+
+// What one decoded plane said.
+struct FbaPlane {
+  bool intra = false;
+  int fap_quant = 0;
+  int64_t first_bit = 0, bits = 0;  // where the plane starts and its size
+  int64_t skipped = 0;              // skip_frames before it
+  bool has_rate = false;
+  Rational rate{25, 1};
+  bool has_time_code = false;
+  int hours = 0, minutes = 0, seconds = 0;
+};
+
+// Reads an FBA stream a plane (a frame) at a time. Errors are ParseError with code E20..E28
+// and the bit offset in the message (spec/fba-format.md, "Errors"). The header's version is
+// "fba", its name the file's stem, its rate the first intra plane's and its declared count 0.
+class FbaReader {
+ public:
+  static FbaReader open(const std::string& path);  // "-": standard input
+  static FbaReader from_memory(std::string_view bytes, std::string display_name);
+  FbaReader(FbaReader&&) noexcept;
+  FbaReader& operator=(FbaReader&&) noexcept;
+  ~FbaReader();
+  const Header& header() const;
+  bool next(Frame& f);  // false after the end-of-sequence code
+  const FbaPlane& plane() const;  // the plane of the last frame
+  int64_t frames_read() const;
+  int64_t bits_read() const;
+  const std::string& file() const;
+
+ private:
+  struct Impl;
+  explicit FbaReader(std::unique_ptr<Impl>);
+  std::unique_ptr<Impl> impl_;
+};
+Stream read_fba(std::string_view bytes, std::string display_name);
+
+// True when the data starts like an FBA stream (a zero byte: no .fap file does).
+bool looks_like_fba(std::string_view first_bytes);
+
+// Either format, told apart by its first byte: the ASCII reader's interface.
+class Source {
+ public:
+  static Source open(const std::string& path, ReadOptions options = {});  // "-": standard input
+  static Source from_memory(std::string_view data, std::string display_name, ReadOptions options = {});
+  Source(Source&&) noexcept;
+  Source& operator=(Source&&) noexcept;
+  ~Source();
+  const Header& header() const;
+  bool next(Frame& f);
+  int64_t frames_read() const;
+  int64_t warnings() const;
+  const std::string& file() const;
+  FbaReader* fba();  // null for a .fap file
+
+ private:
+  struct Impl;
+  explicit Source(std::unique_ptr<Impl>);
+  std::unique_ptr<Impl> impl_;
+};
+
+// Either format for writing: FBA when the path ends in ".fba", else the ASCII dialect.
+bool is_fba_path(std::string_view path);
+class Sink {
+ public:
+  Sink(std::FILE* out, bool fba, Dialect dialect = Dialect::Canonical, FbaOptions options = {});
+  Sink(Sink&&) noexcept;
+  ~Sink();
+  void header(const Header& h);
+  void frame(const Frame& f);
+  void flush();
+  Writer* ascii();      // null when writing FBA
+  FbaWriter* fba();     // null when writing ASCII
+
+ private:
+  std::unique_ptr<Writer> ascii_;
+  std::unique_ptr<FbaWriter> fba_;
+};
 
 }  // namespace fap

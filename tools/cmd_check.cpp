@@ -16,7 +16,7 @@ Action setup_check(CLI::App& app) {
   app.footer("Exit codes: 0 valid, 3 valid with warnings (lenient mode), 1 refused, 2 cannot be read.");
   return [=] {
     try {
-      fap::Reader r = open_fap(*in, *strict);
+      fap::Source r = open_fap(*in, *strict);
       fap::Frame f;
       while (r.next(f)) {
       }

@@ -24,10 +24,11 @@ Action setup_convert(CLI::App& app) {
   struct Opts {
     std::string in, out, dialect = "canonical", policy, fps;
     bool strict = false;
+    int fap_quant = 1, intra_every = 0;
   };
   auto o = std::make_shared<Opts>();
   app.add_option("input", o->in, "FAP file ('-' reads standard input)")->required();
-  app.add_option("-o,--output", o->out, "Output FAP file ('-' writes standard output)")->required();
+  app.add_option("-o,--output", o->out, "Output FAP file ('-' writes standard output); a name ending in .fba writes the FBA bitstream")->required();
   app.add_option("--dialect", o->dialect, "canonical (2.1), xface (integers) or greta (integers, 69 flags, no FAP 1/2)")
       ->check(CLI::IsMember({"canonical", "xface", "greta"}));
   app.add_option("--policy", o->policy,
@@ -36,6 +37,9 @@ Action setup_convert(CLI::App& app) {
       ->check(CLI::IsMember({"hold", "zero", "interpolate"}));
   app.add_option("--fps", o->fps, "Resample to this frame rate (25, 29.97, 30000/1001), interpolating between frames");
   app.add_flag("--strict", o->strict, "Treat every tolerated deviation as an error");
+  app.add_option("--fap-quant", o->fap_quant, "FBA output: the quantiser, 0 (lossless) to 31 (default 1)")->check(CLI::Range(0, 31));
+  app.add_option("--intra-every", o->intra_every, "FBA output: an intra plane at least every N frames (default 0: at the start and on mask changes)")
+      ->check(CLI::NonNegativeNumber);
   return [o] {
     fap::Dialect dialect = fap::parse_dialect(o->dialect);
     bool resample = !o->fps.empty();
@@ -58,13 +62,13 @@ Action setup_convert(CLI::App& app) {
       fap::ReadOptions quiet;
       quiet.strict = o->strict;
       quiet.on_warning = [](const fap::Diagnostic&) {};
-      fap::Reader counter = fap::Reader::open(o->in, quiet);
+      fap::Source counter = fap::Source::open(o->in, quiet);
       fap::Frame f;
       while (counter.next(f)) {
       }
       in_frames = counter.frames_read();
     }
-    fap::Reader r = open_fap(o->in, o->strict);
+    fap::Source r = open_fap(o->in, o->strict);
     fap::Header h = r.header();
     if (in_frames < 0) in_frames = h.declared;
     fap::Rational in_rate = h.rate;
@@ -77,7 +81,10 @@ Action setup_convert(CLI::App& app) {
     }
 
     AtomicOutput out(o->out);
-    fap::Writer w(out.file(), dialect);
+    fap::FbaOptions fba;
+    fba.fap_quant = o->fap_quant;
+    fba.intra_every = o->intra_every;
+    fap::Sink w = fap_writer(o->out, out.file(), dialect, fba);
     w.header(h);
     fap::Resolver resolver(policy);
     fap::Frame f;
@@ -115,12 +122,21 @@ Action setup_convert(CLI::App& app) {
       }
     }
     w.flush();
-    if (w.rounded_values())
+    if (const fap::FbaWriter* b = w.fba()) {
+      if (b->report().clamped_fap12)
+        std::fprintf(stderr, "feri: warning: %lld FAP 1/2 fields outside their ranges clamped for FBA\n",
+                     static_cast<long long>(b->report().clamped_fap12));
+      if (b->report().rate_approximated)
+        std::fprintf(stderr, "feri: warning: the rate %s has no exact FBA code: the nearest 1/16 fps is written\n",
+                     fap::format_rate(h.rate).c_str());
+    }
+    const fap::Writer* a = w.ascii();
+    if (a && a->rounded_values())
       std::fprintf(stderr, "feri: warning: %lld decimal values rounded to integers for the %s dialect\n",
-                   static_cast<long long>(w.rounded_values()), fap::dialect_name(dialect));
-    if (w.dropped_fap12())
+                   static_cast<long long>(a->rounded_values()), fap::dialect_name(dialect));
+    if (a && a->dropped_fap12())
       std::fprintf(stderr, "feri: warning: FAP 1/2 (viseme/expression) dropped from %lld frames: GRETA files cannot hold them\n",
-                   static_cast<long long>(w.dropped_fap12()));
+                   static_cast<long long>(a->dropped_fap12()));
     out.commit();
     return 0;
   };

@@ -16,7 +16,7 @@ Action setup_dump(CLI::App& app) {
   app.add_option("-o,--output", *out, "Write the dump here instead of standard output");
   app.add_flag("--strict", *strict, "Treat every tolerated deviation as an error");
   return [=] {
-    fap::Reader r = open_fap(*in, *strict);
+    fap::Source r = open_fap(*in, *strict);
     AtomicOutput o(*out);
     std::string buf;
     buf.reserve(1 << 20);

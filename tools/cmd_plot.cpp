@@ -49,7 +49,7 @@ Action setup_plot(CLI::App& app) {
   app.add_option("--policy", o->policy, "How frames that do not transmit a FAP are drawn: hold, zero, interpolate")
       ->check(CLI::IsMember({"hold", "zero", "interpolate"}));
   return [o] {
-    fap::Reader r = open_fap(o->in);
+    fap::Source r = open_fap(o->in);
     fap::Resolver resolver(fap::parse_policy(o->policy));
     std::vector<std::array<float, fap::kNumFaps>> values;  // resolved, per frame
     std::vector<std::bitset<fap::kNumFaps>> masks;

@@ -67,7 +67,7 @@ cv::Rect face_crop(const render::FaceModel& m, cv::Size image) {
 
 int run_render(const RenderArgs& a) {
   // The FAP file first: a bad file fails before any model loads.
-  fap::Reader reader = open_fap(a.fap);
+  fap::Source reader = open_fap(a.fap);
   const fap::Header header = reader.header();
 
   std::optional<render::LandmarkDetector> detector;

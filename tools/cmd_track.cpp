@@ -13,6 +13,7 @@
 #include "render/video.h"
 #include "tools/atomic_output.h"
 #include "tools/commands.h"
+#include "tools/fap_input.h"
 #include "tools/progress.h"
 
 namespace feri::tools {
@@ -103,7 +104,7 @@ int run_track(const TrackArgs& a) {
   h.rate_text = fap::format_rate(track.rate);
   h.declared = int64_t(enc.frames.size());
   {
-    fap::Writer w(fap_out.file());
+    fap::Sink w = fap_writer(a.output, fap_out.file());
     w.header(h);
     for (const fap::Frame& f : enc.frames) w.frame(f);
     w.flush();
@@ -132,7 +133,7 @@ int run_track(const TrackArgs& a) {
 Action setup_track(CLI::App& app) {
   auto a = std::make_shared<TrackArgs>();
   app.add_option("video", a->video, "Video of a real face (any file libav reads)")->required();
-  app.add_option("-o,--output", a->output, "FAP file to write (canonical dialect; '-' for standard output)")->required();
+  app.add_option("-o,--output", a->output, "FAP file to write (canonical .fap, or FBA when it ends in .fba; '-' for standard output)")->required();
   app.add_option("--neutral-frame", a->neutral,
                  "Frame (0-based) that defines the FAPU and the zero of every FAP, or 'auto': among the frames with a "
                  "mouth opening in their lowest quarter, the one with the smallest mouth opening plus "

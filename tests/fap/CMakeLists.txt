@@ -8,3 +8,5 @@ feri_test(test_fap
 if(TARGET nlohmann_json::nlohmann_json)
   target_link_libraries(test_fap PRIVATE nlohmann_json::nlohmann_json)
 endif()
+# The FBA bitstream codec, its conformance vectors (tests/vectors/fba) and commands.
+feri_test(test_fba SOURCES test_fba.cpp LIBS fap)

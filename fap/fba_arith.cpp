@@ -1,0 +1,141 @@
+// The syntax-based adaptive arithmetic coder of the FBA bitstream, after H.263 Annex E:
+// 16-bit registers, cumulative frequencies counted from the top, and a 1 stuffed after 22
+// coded 0s so that coded data never imitates a start code (spec/fba-format.md).
+#include <stdexcept>
+#include <string>
+
+#include "fap/fba_internal.h"
+
+namespace fap::fba {
+namespace {
+constexpr uint32_t kQ1 = 16384, kQ2 = 32768, kQ3 = 49152;
+constexpr int kReadAhead = 14;  // bits the decoder holds beyond the segment's end
+}  // namespace
+
+Model::Model(int n, bool adaptive) : n_(n), adaptive_(adaptive) {
+  if (n < 1 || n > kMaxTotal)
+    throw std::invalid_argument("a model of " + std::to_string(n) + " symbols (must be 1.." +
+                                std::to_string(kMaxTotal) + ")");
+  cum_.resize(size_t(n) + 1);
+  for (int i = 0; i <= n; ++i) cum_[size_t(i)] = n - i;
+}
+
+void Model::update(int symbol) {
+  if (!adaptive_) return;
+  for (int i = 0; i <= symbol; ++i) ++cum_[size_t(i)];
+  if (cum_[0] < kMaxTotal) return;
+  // Halve every count, keeping each at least 1: f = (f + 1) / 2.
+  int above = 0;
+  for (int i = n_ - 1; i >= 0; --i) {
+    int f = cum_[size_t(i)] - cum_[size_t(i) + 1];
+    cum_[size_t(i) + 1] = above;
+    above += (f + 1) / 2;
+  }
+  cum_[0] = above;
+}
+
+int Model::find(int target) const {
+  if (target < 0 || target >= cum_[0]) throw std::runtime_error("arithmetic decoder out of its interval");
+  if (!adaptive_) return n_ - 1 - target;
+  int s = 0;
+  while (cum_[size_t(s) + 1] > target) ++s;
+  return s;
+}
+
+void ArithEncoder::out(int b) {
+  w_.put_bit(b);
+  if (b) {
+    zeros_ = 0;
+  } else if (++zeros_ == kStuffAfterZeros) {
+    w_.put_bit(1);
+    zeros_ = 0;
+    ++stuffed_;
+  }
+}
+
+void ArithEncoder::follow(int b) {
+  out(b);
+  for (; opposite_ > 0; --opposite_) out(!b);
+}
+
+void ArithEncoder::encode(Model& m, int s) {
+  if (s < 0 || s >= m.size()) throw std::logic_error("ArithEncoder: symbol outside its model");
+  const uint32_t length = high_ - low_ + 1, total = uint32_t(m.total());
+  high_ = low_ - 1 + length * uint32_t(m.cum(s)) / total;
+  low_ += length * uint32_t(m.cum(s + 1)) / total;
+  for (;;) {
+    if (high_ < kQ2) {
+      follow(0);
+    } else if (low_ >= kQ2) {
+      follow(1);
+      low_ -= kQ2;
+      high_ -= kQ2;
+    } else if (low_ >= kQ1 && high_ < kQ3) {
+      ++opposite_;
+      low_ -= kQ1;
+      high_ -= kQ1;
+    } else {
+      break;
+    }
+    low_ = 2 * low_;
+    high_ = 2 * high_ + 1;
+  }
+  m.update(s);
+}
+
+void ArithEncoder::flush() {
+  ++opposite_;
+  follow(low_ < kQ1 ? 0 : 1);
+}
+
+ArithDecoder::ArithDecoder(BitReader& r) : r_(r) {
+  for (int i = 0; i < 16; ++i) code_ = 2 * code_ + uint32_t(next());
+}
+
+int ArithDecoder::next() {
+  int b = r_.bit();
+  ++read_;
+  if (b) {
+    zeros_ = 0;
+  } else if (++zeros_ == kStuffAfterZeros) {
+    if (r_.bit() == 0 && bad_stuffing_ == UINT64_MAX) bad_stuffing_ = r_.pos() - 1;
+    zeros_ = 0;
+    ++stuffed_;
+  }
+  after_[read_ % after_.size()] = r_.pos();
+  return b;
+}
+
+int ArithDecoder::decode(Model& m) {
+  const uint32_t length = high_ - low_ + 1, total = uint32_t(m.total());
+  const int s = m.find(int(((code_ - low_ + 1) * total - 1) / length));
+  high_ = low_ - 1 + length * uint32_t(m.cum(s)) / total;
+  low_ += length * uint32_t(m.cum(s + 1)) / total;
+  for (;;) {
+    if (high_ < kQ2) {
+    } else if (low_ >= kQ2) {
+      code_ -= kQ2;
+      low_ -= kQ2;
+      high_ -= kQ2;
+    } else if (low_ >= kQ1 && high_ < kQ3) {
+      code_ -= kQ1;
+      low_ -= kQ1;
+      high_ -= kQ1;
+    } else {
+      break;
+    }
+    low_ = 2 * low_;
+    high_ = 2 * high_ + 1;
+    code_ = 2 * code_ + uint32_t(next());
+  }
+  m.update(s);
+  return s;
+}
+
+uint64_t ArithDecoder::finish() {
+  const uint64_t end = after_[(read_ - kReadAhead) % after_.size()];
+  r_.seek(end);
+  return bad_stuffing_ < end ? bad_stuffing_ : UINT64_MAX;
+}
+
+}  // namespace fap::fba
