@@ -22,7 +22,7 @@ Model::Model(int n, bool adaptive) : n_(n), adaptive_(adaptive) {
 
 void Model::update(int symbol) {
   if (!adaptive_) return;
-  for (int i = 0; i <= symbol; ++i) ++cum_[size_t(i)];
+  for (int i = 0; i <= symbol; ++i) cum_[size_t(i)] += kIncrement;
   if (cum_[0] < kMaxTotal) return;
   // Halve every count, keeping each at least 1: f = (f + 1) / 2.
   int above = 0;

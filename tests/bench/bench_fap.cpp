@@ -1,4 +1,4 @@
-// FAP text parsing and writing throughput on a generated 1-hour file (90,000 frames at
+// FAP text parsing and writing, and FBA bitstream encoding and decoding, on a generated 1-hour file (90,000 frames at
 // 25 fps, 66 low-level FAPs each), against an iostream baseline in the same run: a
 // getline + istringstream >> token reader, the way common FAP readers (Xface's among
 // them) parse. Run: build/tests/bench/bench_fap
@@ -112,10 +112,63 @@ void BM_Write(benchmark::State& st) {
   st.SetBytesProcessed(int64_t(st.iterations()) * int64_t(hour_file().size()));
 }
 
+// The FBA bitstream of the same hour at fap_quant 1: encode from frames in memory, and
+// decode from memory, against the ASCII reader above. Counters: the stream's size, its
+// bytes per second of animation, and the ratio to gzip -9 of the ASCII file.
+const std::string& hour_fba() {
+  static const std::string bytes = fap::write_fba(fap::read_stream_from_memory(hour_file(), "hour.fap"));
+  return bytes;
+}
+
+double gzip_size() {
+  static const double size = [] {
+    std::FILE* p = popen(("gzip -9 -c '" + hour_path() + "' | wc -c").c_str(), "r");
+    double n = 0;
+    if (p && std::fscanf(p, "%lf", &n) != 1) n = 0;
+    if (p) pclose(p);
+    return n;
+  }();
+  return size;
+}
+
+void size_counters(benchmark::State& st) {
+  const double seconds = 90000 / 25.0;
+  st.counters["fba_bytes"] = double(hour_fba().size());
+  st.counters["fba_bytes_per_s"] = double(hour_fba().size()) / seconds;
+  st.counters["ascii_bytes"] = double(hour_file().size());
+  if (gzip_size() > 0) st.counters["fba_to_gzip9"] = double(hour_fba().size()) / gzip_size();
+}
+
+void BM_FbaEncode(benchmark::State& st) {
+  fap::Stream s = fap::read_stream_from_memory(hour_file(), "hour.fap");
+  for (auto _ : st) {
+    fap::FbaWriter w(nullptr);
+    w.header(s.header);
+    for (const fap::Frame& f : s.frames) w.frame(f);
+    w.flush();
+    benchmark::DoNotOptimize(w.bytes().size());
+  }
+  size_counters(st);
+}
+
+void BM_FbaDecode(benchmark::State& st) {
+  const std::string& b = hour_fba();
+  for (auto _ : st) {
+    fap::FbaReader r = fap::FbaReader::from_memory(b, "hour.fba");
+    fap::Frame f;
+    double sum = 0;
+    while (r.next(f)) sum += f.v[2];
+    benchmark::DoNotOptimize(sum);
+  }
+  size_counters(st);
+}
+
 BENCHMARK(BM_BaselineIostream)->Unit(benchmark::kMillisecond)->MinTime(2);
 BENCHMARK(BM_ParseMemory)->Unit(benchmark::kMillisecond)->MinTime(2);
 BENCHMARK(BM_ParseFile)->Unit(benchmark::kMillisecond)->MinTime(2);
 BENCHMARK(BM_Write)->Unit(benchmark::kMillisecond)->MinTime(2);
+BENCHMARK(BM_FbaEncode)->Unit(benchmark::kMillisecond)->MinTime(2);
+BENCHMARK(BM_FbaDecode)->Unit(benchmark::kMillisecond)->MinTime(2);
 
 }  // namespace
 

@@ -9,4 +9,6 @@ if(TARGET nlohmann_json::nlohmann_json)
   target_link_libraries(test_fap PRIVATE nlohmann_json::nlohmann_json)
 endif()
 # The FBA bitstream codec, its conformance vectors (tests/vectors/fba) and commands.
-feri_test(test_fba SOURCES test_fba.cpp LIBS fap)
+feri_test(test_fba SOURCES test_fba.cpp test_fba_cli.cpp LIBS fap)
+add_executable(make_fba_vectors make_fba_vectors.cpp)
+target_link_libraries(make_fba_vectors PRIVATE fap feri_warnings)

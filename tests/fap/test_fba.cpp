@@ -237,8 +237,8 @@ TEST(FbaArith, AdaptiveModelsHalveAtTheMaximumTotal) {
 }
 
 TEST(Fba, StreamLongEnoughToHalveTheModels) {
-  // 20,000 predictive planes of one FAP: its model's total passes 16383 and is halved.
-  fap::Stream s = random_walk(20000, {3}, 2, 9);
+  // 5,000 predictive planes of one FAP: its model's total passes 16383 and is halved.
+  fap::Stream s = random_walk(5000, {3}, 2, 9);
   for (int q : {0, 1}) expect_round_trip(s, quant(q), "halving");
 }
 
@@ -264,7 +264,11 @@ std::string intra_plane_bits(const char* pmax_code, const char* data) {
   b += "0" "0" "1111";                               // gender, coding_type, four range flags
   // Each range list: FAPs 3..68 with a marker before every 4th FAP of each group (18
   // markers) and a code for FAP 3 only: level 2 needs imax code 1 (60 levels).
-  for (const char* code : {"00001", "00000", pmax_code, "00000"}) b += "1" + std::string(code) + std::string(17, '1');
+  for (const char* code : {"00001", "00000", pmax_code, "00000"}) {
+    b += '1';
+    b += code;
+    b.append(17, '1');
+  }
   b += data;
   return b;
 }

@@ -12,3 +12,7 @@ target_link_options(fuzz_wrinkle_model PRIVATE -fsanitize=fuzzer)
 add_executable(fuzz_face_model fuzz_face_model.cpp)
 target_link_libraries(fuzz_face_model PRIVATE feri_render feri_warnings)
 target_link_options(fuzz_face_model PRIVATE -fsanitize=fuzzer)
+# The FBA bitstream decoder (`feri dump/info/check/convert/render` on .fba files).
+add_executable(fuzz_fba_decoder fuzz_fba_decoder.cpp)
+target_link_libraries(fuzz_fba_decoder PRIVATE fap feri_warnings)
+target_link_options(fuzz_fba_decoder PRIVATE -fsanitize=fuzzer)
