@@ -1,6 +1,7 @@
 // The syntax-based adaptive arithmetic coder of the FBA bitstream, after H.263 Annex E:
 // 16-bit registers, cumulative frequencies counted from the top, and a 1 stuffed after 22
 // coded 0s so that coded data never imitates a start code (spec/fba-format.md).
+#include <algorithm>
 #include <stdexcept>
 #include <string>
 
@@ -37,16 +38,21 @@ void Model::update(int symbol) {
 int Model::find(int target) const {
   if (target < 0 || target >= cum_[0]) throw std::runtime_error("arithmetic decoder out of its interval");
   if (!adaptive_) return n_ - 1 - target;
-  int s = 0;
-  while (cum_[size_t(s) + 1] > target) ++s;
-  return s;
+  // The symbol is the number of i >= 1 with cum[i] > target: counted without branches in
+  // small models (vectorised), by bisection in large ones.
+  if (n_ <= 64) {
+    int s = 0;
+    for (int i = 1; i <= n_; ++i) s += cum_[size_t(i)] > target;
+    return s;
+  }
+  auto i = std::lower_bound(cum_.begin() + 1, cum_.end(), target, [](int c, int t) { return c > t; });
+  return int(i - cum_.begin()) - 1;
 }
 
 void ArithEncoder::out(int b) {
   w_.put_bit(b);
-  if (b) {
-    zeros_ = 0;
-  } else if (++zeros_ == kStuffAfterZeros) {
+  zeros_ = (zeros_ + 1) & (b - 1);  // without a branch: the bits are unpredictable
+  if (zeros_ == kStuffAfterZeros) {
     w_.put_bit(1);
     zeros_ = 0;
     ++stuffed_;
@@ -94,15 +100,13 @@ ArithDecoder::ArithDecoder(BitReader& r) : r_(r) {
 
 int ArithDecoder::next() {
   int b = r_.bit();
-  ++read_;
-  if (b) {
-    zeros_ = 0;
-  } else if (++zeros_ == kStuffAfterZeros) {
+  zeros_ = (zeros_ + 1) & (b - 1);  // without a branch: the bits are unpredictable
+  if (zeros_ == kStuffAfterZeros) {
     if (r_.bit() == 0 && bad_stuffing_ == UINT64_MAX) bad_stuffing_ = r_.pos() - 1;
+    last_stuffing_ = r_.pos();
     zeros_ = 0;
     ++stuffed_;
   }
-  after_[read_ % after_.size()] = r_.pos();
   return b;
 }
 
@@ -133,7 +137,11 @@ int ArithDecoder::decode(Model& m) {
 }
 
 uint64_t ArithDecoder::finish() {
-  const uint64_t end = after_[(read_ - kReadAhead) % after_.size()];
+  // The segment ends 14 coded bits back. A stuffing bit among those (at most one: a run
+  // takes 22 bits) moves the end one more bit back; one right after the segment's last
+  // coded bit belongs to the segment.
+  uint64_t end = r_.pos() - kReadAhead;
+  if (last_stuffing_ > 0 && last_stuffing_ - 1 >= end) --end;
   r_.seek(end);
   return bad_stuffing_ < end ? bad_stuffing_ : UINT64_MAX;
 }

@@ -47,6 +47,7 @@ struct FbaWriter::Impl {
   int64_t since_intra = 0;
   Ranges r;
   std::array<double, kNumFaps> recon{};
+  std::array<int64_t, kNumFaps> diff{};  // the changes fits() found, coded next
   std::array<Model, kNumFaps> pmodel;
   std::array<Model, 3> vis;  // predictive FAP 1 models: select1, select2, blend
   std::array<Model, 4> expr; // predictive FAP 2 models
@@ -67,7 +68,7 @@ struct FbaWriter::Impl {
   }
 
   void choose_ranges(size_t from, size_t to);
-  bool fits(const Frame& f) const;
+  bool fits(const Frame& f);
   void encode_pending();
   void put_skip(int64_t skip);
   void put_intra_header(const Frame& f);
@@ -114,11 +115,11 @@ void FbaWriter::Impl::choose_ranges(size_t from, size_t to) {
   }
 }
 
-bool FbaWriter::Impl::fits(const Frame& f) const {
+bool FbaWriter::Impl::fits(const Frame& f) {
   for (int n = 3; n <= kNumFaps; ++n) {
     if (!f.has(n)) continue;
     const size_t i = size_t(n - 1);
-    int64_t d = quantise(f.value(n) - recon[i], step_of(n, o.fap_quant));
+    const int64_t d = diff[i] = quantise(f.value(n) - recon[i], step_of(n, o.fap_quant));
     if (d > r.pmax[i] || -d > r.pmin[i]) return false;
   }
   return true;
@@ -128,7 +129,7 @@ void FbaWriter::Impl::encode_pending() {
   for (size_t i = 0; i < pending.size(); ++i) {
     const Frame& f = pending[i];
     const bool forced = !have_intra || f.mask != mask || (o.intra_every > 0 && since_intra >= o.intra_every);
-    if (!forced && fits(f)) {
+    if (!forced && fits(f)) {  // leaves the changes in diff
       plane(f, false);
       continue;
     }
@@ -217,7 +218,7 @@ void FbaWriter::Impl::put_low_level(const Frame& f, bool intra) {
       a.encode(u, int(level + r.imin[i]));
       recon[i] = double(level) * step;
     } else {
-      int64_t d = quantise(f.value(n) - recon[i], step);
+      const int64_t d = diff[i];  // fits() has just found it
       a.encode(pmodel[i], int(d + r.pmin[i]));
       recon[i] += double(d) * step;
     }

@@ -158,8 +158,7 @@ class ArithDecoder {
   BitReader& r_;
   uint32_t low_ = 0, high_ = 65535, code_ = 0;
   int zeros_ = 0;
-  uint64_t read_ = 0;                  // code bits read
-  std::array<uint64_t, 16> after_{};   // position after code bit k, at [k % 16]
+  uint64_t last_stuffing_ = 0;  // position of the last stuffing bit + 1; 0: none
   uint64_t bad_stuffing_ = UINT64_MAX;
   int64_t stuffed_ = 0;
 };
