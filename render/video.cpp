@@ -11,7 +11,6 @@ extern "C" {
 #include <libswscale/swscale.h>
 }
 
-#include <OpenImageIO/imageio.h>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -19,68 +18,16 @@ extern "C" {
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <mutex>
 #include <numeric>
 #include <vector>
+
+#include "render/image_sequence.h"
+#include "render/libav.h"
 
 namespace feri::render {
 namespace {
 
-// ---------------------------------------------------------------------------------------
-// libav diagnostics: libav's own log lines are kept (the last error-level line) and added
-// to our exception messages instead of being printed. FERI_AV_LOG=1 prints everything.
-
-std::mutex g_log_mutex;
-std::string g_last_log;
-
-void av_log_capture(void* avcl, int level, const char* fmt, va_list vl) {
-  static const bool verbose = std::getenv("FERI_AV_LOG") != nullptr;
-  if (verbose) {
-    av_log_default_callback(avcl, level, fmt, vl);
-    return;
-  }
-  if (level > AV_LOG_ERROR) return;
-  char line[1024];
-  int prefix = 1;
-  av_log_format_line2(avcl, level, fmt, vl, line, sizeof line, &prefix);
-  std::string s(line);
-  while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
-  // "[libx264 @ 0x55d0c8a4] Error ..." -> "libx264: Error ..."
-  if (s.size() > 1 && s[0] == '[') {
-    size_t at = s.find(" @ "), close = s.find("] ");
-    if (at != std::string::npos && close != std::string::npos && at < close)
-      s = s.substr(1, at - 1) + ": " + s.substr(close + 2);
-  }
-  if (s.empty()) return;
-  std::lock_guard lk(g_log_mutex);
-  g_last_log = s;
-}
-
-void init_av() {
-  static std::once_flag once;
-  std::call_once(once, [] { av_log_set_callback(av_log_capture); });
-}
-
-std::string take_log() {
-  std::lock_guard lk(g_log_mutex);
-  std::string s;
-  std::swap(s, g_last_log);
-  return s;
-}
-
-std::string av_error(int err) {
-  char buf[AV_ERROR_MAX_STRING_SIZE] = {};
-  av_strerror(err, buf, sizeof buf);
-  std::string s = buf;
-  std::string log = take_log();
-  if (!log.empty() && log.find(s) == std::string::npos) s += " (" + log + ")";
-  return s;
-}
-
-[[noreturn]] void fail(const std::string& path, const std::string& what) { throw VideoError(path + ": " + what); }
-void check(int err, const std::string& path, const std::string& what) {
-  if (err < 0) fail(path, what + ": " + av_error(err));
-}
+using namespace libav;
 
 void default_warn(const std::string& s) { std::fprintf(stderr, "feri: warning: %s\n", s.c_str()); }
 
@@ -88,37 +35,6 @@ std::string lower_extension(const std::string& path) {
   std::string e = std::filesystem::path(path).extension().string();
   std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return char(std::tolower(c)); });
   return e;
-}
-
-void validate_rate(const std::string& path, fap::Rational r) {
-  if (r.num <= 0 || r.den <= 0 || r.num > INT32_MAX || r.den > INT32_MAX)
-    fail(path, "invalid frame rate " + std::to_string(r.num) + "/" + std::to_string(r.den));
-}
-
-AVRational av_rate(fap::Rational r) {
-  AVRational q{int(r.num), int(r.den)};
-  av_reduce(&q.num, &q.den, q.num, q.den, INT32_MAX);
-  return q;
-}
-
-struct FrameDeleter {
-  void operator()(AVFrame* f) const { av_frame_free(&f); }
-};
-struct PacketDeleter {
-  void operator()(AVPacket* p) const { av_packet_free(&p); }
-};
-using FramePtr = std::unique_ptr<AVFrame, FrameDeleter>;
-using PacketPtr = std::unique_ptr<AVPacket, PacketDeleter>;
-
-FramePtr make_frame() {
-  FramePtr f(av_frame_alloc());
-  if (!f) throw std::bad_alloc();
-  return f;
-}
-PacketPtr make_packet() {
-  PacketPtr p(av_packet_alloc());
-  if (!p) throw std::bad_alloc();
-  return p;
 }
 
 // ---------------------------------------------------------------------------------------
@@ -499,91 +415,6 @@ class AvWriter final : public VideoWriter {
   bool file_created_ = false, finished_ = false;
 };
 
-// ---------------------------------------------------------------------------------------
-// PNG and EXR frame sequences through OpenImageIO.
-
-class SequenceWriter final : public VideoWriter {
- public:
-  SequenceWriter(const std::string& path, cv::Size size, const VideoOptions& o, bool exr)
-      : VideoWriter(path, size), exr_(exr) {
-    if (!o.audio.empty()) fail(path, "a frame sequence cannot carry a sound track (use .mp4 or .mkv)");
-    validate_rate(path, o.rate);
-    if (path.find('%') != std::string::npos) {
-      pattern_ = path;
-    } else {
-      std::filesystem::path p(path);
-      pattern_ = (p.parent_path() / (p.stem().string() + "_%06d" + p.extension().string())).string();
-    }
-    // Check the pattern has exactly one integer conversion and nothing else.
-    char a[4096], b[4096];
-    if (std::snprintf(a, sizeof a, pattern_.c_str(), 0) < 0 || std::snprintf(b, sizeof b, pattern_.c_str(), 1) < 0 ||
-        std::string(a) == std::string(b) || std::count(pattern_.begin(), pattern_.end(), '%') != 1)
-      fail(path, "the frame file pattern must contain one %d (e.g. frame_%05d.png)");
-    std::filesystem::path dir = std::filesystem::path(a).parent_path();
-    if (!dir.empty() && !std::filesystem::is_directory(dir)) fail(path, "no such directory: " + dir.string());
-    if (exr_) {
-      lut_.resize(256);
-      for (int i = 0; i < 256; ++i) {
-        double c = i / 255.0;
-        lut_[i] = float(c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4));
-      }
-    }
-  }
-  ~SequenceWriter() override {
-    if (!finished_)
-      for (const auto& [tmp, final_name] : written_) {
-        std::error_code ec;
-        std::filesystem::remove(tmp, ec);
-      }
-  }
-
-  void write(const cv::Mat& bgr) override {
-    check_frame(bgr);
-    char name[4096];
-    std::snprintf(name, sizeof name, pattern_.c_str(), int(frames_));
-    const std::string final_name = name, tmp = final_name + ".part";
-    auto out = OIIO::ImageOutput::create(exr_ ? "openexr" : "png");
-    if (!out) fail(final_name, "OpenImageIO cannot write " + std::string(exr_ ? "EXR" : "PNG") + ": " + OIIO::geterror());
-    OIIO::ImageSpec spec(size_.width, size_.height, 3, exr_ ? OIIO::TypeDesc::HALF : OIIO::TypeDesc::UINT8);
-    if (exr_) spec.attribute("compression", "zip");
-    if (!out->open(tmp, spec)) fail(final_name, "cannot open for writing: " + out->geterror());
-    written_.emplace_back(tmp, final_name);
-    bool ok;
-    if (exr_) {
-      rgbf_.resize(size_t(size_.width) * size_.height * 3);
-      float* d = rgbf_.data();
-      for (int y = 0; y < size_.height; ++y) {
-        const uchar* s = bgr.ptr(y);
-        for (int x = 0; x < size_.width; ++x, s += 3, d += 3) d[0] = lut_[s[2]], d[1] = lut_[s[1]], d[2] = lut_[s[0]];
-      }
-      ok = out->write_image(OIIO::TypeDesc::FLOAT, rgbf_.data());
-    } else {
-      cv::cvtColor(bgr, rgb_, cv::COLOR_BGR2RGB);
-      ok = out->write_image(OIIO::TypeDesc::UINT8, rgb_.data, 3, rgb_.step[0]);
-    }
-    if (!ok || !out->close()) fail(final_name, "cannot write: " + out->geterror());
-    ++frames_;
-  }
-
-  void finish() override {
-    if (finished_) return;
-    for (const auto& [tmp, final_name] : written_) {
-      std::error_code ec;
-      std::filesystem::rename(tmp, final_name, ec);
-      if (ec) fail(final_name, "cannot rename from " + tmp + ": " + ec.message());
-    }
-    finished_ = true;
-  }
-
- private:
-  bool exr_;
-  std::string pattern_;
-  std::vector<std::pair<std::string, std::string>> written_;
-  std::vector<float> lut_, rgbf_;
-  cv::Mat rgb_;
-  bool finished_ = false;
-};
-
 std::unique_ptr<VideoWriter> open_h264(const std::string& p, cv::Size s, const VideoOptions& o) {
   return std::make_unique<AvWriter>(p, s, o, Codec::H264);
 }
@@ -591,10 +422,10 @@ std::unique_ptr<VideoWriter> open_ffv1(const std::string& p, cv::Size s, const V
   return std::make_unique<AvWriter>(p, s, o, Codec::Ffv1);
 }
 std::unique_ptr<VideoWriter> open_png(const std::string& p, cv::Size s, const VideoOptions& o) {
-  return std::make_unique<SequenceWriter>(p, s, o, false);
+  return open_image_sequence(p, s, o, false);
 }
 std::unique_ptr<VideoWriter> open_exr(const std::string& p, cv::Size s, const VideoOptions& o) {
-  return std::make_unique<SequenceWriter>(p, s, o, true);
+  return open_image_sequence(p, s, o, true);
 }
 
 const VideoKind kKinds[] = {
@@ -633,133 +464,6 @@ std::unique_ptr<VideoWriter> open_video(const std::string& path, cv::Size size, 
     throw VideoError(path + ": invalid frame size " + std::to_string(size.width) + "x" + std::to_string(size.height));
   const VideoKind& k = video_kind(path, options.kind);
   return k.open(path, size, options);
-}
-
-// ---------------------------------------------------------------------------------------
-// Reader
-
-struct VideoReader::Impl {
-  std::string path;
-  AVFormatContext* fmt = nullptr;
-  AVCodecContext* dec = nullptr;
-  SwsContext* sws = nullptr;
-  int stream = -1, audio_stream = -1;
-  FramePtr frame = make_frame();
-  PacketPtr pkt = make_packet();
-  bool eof_sent = false;
-
-  ~Impl() {
-    sws_freeContext(sws);
-    avcodec_free_context(&dec);
-    avformat_close_input(&fmt);
-  }
-  AVStream* st() const { return fmt->streams[stream]; }
-
-  void to_bgr(cv::Mat& bgr) {
-    const AVFrame* f = frame.get();
-    bgr.create(f->height, f->width, CV_8UC3);
-    if (f->format == AV_PIX_FMT_BGR0 || f->format == AV_PIX_FMT_BGRA) {
-      for (int y = 0; y < f->height; ++y) {
-        const uint8_t* s = f->data[0] + size_t(y) * size_t(f->linesize[0]);
-        uchar* d = bgr.ptr(y);
-        for (int x = 0; x < f->width; ++x, s += 4, d += 3) d[0] = s[0], d[1] = s[1], d[2] = s[2];
-      }
-      return;
-    }
-    sws = sws_getCachedContext(sws, f->width, f->height, AVPixelFormat(f->format), f->width, f->height,
-                               AV_PIX_FMT_BGR24, SWS_BILINEAR | SWS_ACCURATE_RND, nullptr, nullptr, nullptr);
-    if (!sws) fail(path, "cannot convert the pixel format " + std::string(av_get_pix_fmt_name(AVPixelFormat(f->format))));
-    int cs = f->colorspace == AVCOL_SPC_BT709 ? SWS_CS_ITU709 : SWS_CS_ITU601;
-    const int* coef = sws_getCoefficients(cs);
-    int full = f->color_range == AVCOL_RANGE_JPEG || f->format == AV_PIX_FMT_YUVJ420P || f->format == AV_PIX_FMT_YUVJ444P;
-    sws_setColorspaceDetails(sws, coef, full, coef, 1, 0, 1 << 16, 1 << 16);
-    uint8_t* dst[1] = {bgr.data};
-    int stride[1] = {int(bgr.step[0])};
-    sws_scale(sws, f->data, f->linesize, 0, f->height, dst, stride);
-  }
-};
-
-VideoReader::VideoReader(const std::string& path) : impl_(std::make_unique<Impl>()) {
-  init_av();
-  take_log();
-  Impl& m = *impl_;
-  m.path = path;
-  check(avformat_open_input(&m.fmt, path.c_str(), nullptr, nullptr), path, "cannot open video");
-  check(avformat_find_stream_info(m.fmt, nullptr), path, "cannot read stream information");
-  const AVCodec* codec = nullptr;
-  m.stream = av_find_best_stream(m.fmt, AVMEDIA_TYPE_VIDEO, -1, -1, &codec, 0);
-  if (m.stream < 0 || !codec) fail(path, "no video stream that libav can decode");
-  m.audio_stream = av_find_best_stream(m.fmt, AVMEDIA_TYPE_AUDIO, -1, m.stream, nullptr, 0);
-  m.dec = avcodec_alloc_context3(codec);
-  check(avcodec_parameters_to_context(m.dec, m.st()->codecpar), path, "bad video parameters");
-  m.dec->pkt_timebase = m.st()->time_base;
-  m.dec->thread_count = 0;
-  check(avcodec_open2(m.dec, codec, nullptr), path, "cannot open the video decoder");
-  for (unsigned i = 0; i < m.fmt->nb_streams; ++i)
-    if (int(i) != m.stream && int(i) != m.audio_stream) m.fmt->streams[i]->discard = AVDISCARD_ALL;
-}
-
-VideoReader::~VideoReader() = default;
-
-bool VideoReader::read(cv::Mat& bgr) {
-  Impl& m = *impl_;
-  for (;;) {
-    int err = avcodec_receive_frame(m.dec, m.frame.get());
-    if (err == 0) {
-      m.to_bgr(bgr);
-      av_frame_unref(m.frame.get());
-      return true;
-    }
-    if (err == AVERROR_EOF) return false;
-    if (err != AVERROR(EAGAIN)) check(err, m.path, "cannot decode video");
-    if (m.eof_sent) return false;
-    err = av_read_frame(m.fmt, m.pkt.get());
-    if (err == AVERROR_EOF) {
-      avcodec_send_packet(m.dec, nullptr);
-      m.eof_sent = true;
-      continue;
-    }
-    check(err, m.path, "cannot read video");
-    if (m.pkt->stream_index == m.stream) {
-      err = avcodec_send_packet(m.dec, m.pkt.get());
-      av_packet_unref(m.pkt.get());
-      if (err < 0 && err != AVERROR(EAGAIN)) check(err, m.path, "cannot decode video");
-    } else {
-      av_packet_unref(m.pkt.get());
-    }
-  }
-}
-
-cv::Size VideoReader::size() const { return {impl_->dec->width, impl_->dec->height}; }
-fap::Rational VideoReader::rate() const {
-  AVRational r = impl_->st()->avg_frame_rate;
-  if (r.num <= 0 || r.den <= 0) r = av_guess_frame_rate(impl_->fmt, impl_->st(), nullptr);
-  return {r.num, r.den};
-}
-int64_t VideoReader::frame_count() const {
-  int64_t n = impl_->st()->nb_frames;
-  return n > 0 ? n : -1;
-}
-double VideoReader::duration() const {
-  const AVStream* s = impl_->st();
-  if (s->duration == AV_NOPTS_VALUE) return impl_->fmt->duration > 0 ? double(impl_->fmt->duration) / AV_TIME_BASE : -1;
-  return double(s->duration) * av_q2d(s->time_base);
-}
-std::string VideoReader::codec() const { return avcodec_get_name(impl_->st()->codecpar->codec_id); }
-std::string VideoReader::pixel_format() const {
-  const char* n = av_get_pix_fmt_name(impl_->dec->pix_fmt);
-  return n ? n : "unknown";
-}
-VideoReader::Audio VideoReader::audio() const {
-  Audio a;
-  if (impl_->audio_stream < 0) return a;
-  const AVStream* s = impl_->fmt->streams[impl_->audio_stream];
-  a.present = true;
-  a.codec = avcodec_get_name(s->codecpar->codec_id);
-  a.sample_rate = s->codecpar->sample_rate;
-  a.channels = s->codecpar->ch_layout.nb_channels;
-  if (s->duration != AV_NOPTS_VALUE) a.duration = double(s->duration) * av_q2d(s->time_base);
-  return a;
 }
 
 }  // namespace feri::render
