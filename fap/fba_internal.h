@@ -23,7 +23,7 @@ constexpr std::array<int, kGroups> kGroupSize{2, 16, 12, 8, 4, 5, 3, 10, 4, 4};
 
 constexpr int kStuffAfterZeros = 22;  // a 1 follows this many arithmetic-coded 0s
 constexpr int kMaxTotal = 16383;      // the largest total frequency of a model
-constexpr int kIncrement = 64;        // what an adaptive model adds to a coded symbol's count
+constexpr int kIncrement = 32;        // what an adaptive model adds to a coded symbol's count
 constexpr int kSkipLimit = 1 << 30;   // skip_frames beyond this is refused
 
 // Quantisation (spec/fba-format.md, "Quantisation"). step 0 is fap_quant 0: no quantisation.
