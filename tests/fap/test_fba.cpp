@@ -119,6 +119,33 @@ TEST(Fba, NinetyThousandPredictiveFramesDoNotDrift) {
   expect_round_trip(s, quant(3), "walk, default lookahead");
 }
 
+TEST(Fba, StreamsThroughFilesLargerThanTheReadersWindow) {
+  fap::Stream s = random_walk(20000, {3, 4, 5, 6, 7, 8, 19, 20, 31, 32, 48, 49, 51, 52}, 12, 8);
+  feri_test::TempDir t;
+  const std::string path = (t / "big.fba").string();
+  std::FILE* out = std::fopen(path.c_str(), "wb");
+  ASSERT_TRUE(out);
+  {
+    fap::FbaWriter w(out);
+    w.header(s.header);
+    for (const fap::Frame& f : s.frames) w.frame(f);
+    w.flush();
+  }
+  std::fclose(out);
+  const std::string bytes = slurp(path);
+  ASSERT_GT(bytes.size(), size_t(100000));  // the reader refills its 64 KiB window
+  const fap::Stream mem = fap::read_fba(bytes, "mem");
+  fap::FbaReader r = fap::FbaReader::open(path);
+  fap::Frame f;
+  size_t i = 0;
+  while (r.next(f)) {
+    ASSERT_LT(i, mem.frames.size());
+    ASSERT_EQ(f, mem.frames[i]) << i;
+    ++i;
+  }
+  EXPECT_EQ(i, s.frames.size());
+}
+
 TEST(Fba, IntraEveryN) {
   fap::Stream s = random_walk(100, {3, 4}, 5, 3);
   fap::FbaOptions o = quant(1);
