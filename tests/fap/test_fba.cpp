@@ -344,6 +344,34 @@ TEST(FbaBitVectors, TwoFramePredictiveStream) {
   EXPECT_EQ(d.frames[1].value(3), 12);
 }
 
+TEST(FbaBitVectors, PlaneStartCodesAreSkipped) {
+  // Our writer leaves them out; a reader takes them before any plane: directly at a byte
+  // boundary, or after stuffing (a 0, then 1s).
+  fap::Stream s = random_walk(3, {3, 4}, 7, 2);
+  const std::string bytes = fap::write_fba(s);
+  std::vector<int64_t> starts;
+  int64_t end = 0;
+  {
+    fap::FbaReader r = fap::FbaReader::from_memory(bytes, "m");
+    fap::Frame f;
+    while (r.next(f)) {
+      starts.push_back(r.plane().first_bit);
+      end = r.plane().first_bit + r.plane().bits;
+    }
+  }
+  ASSERT_EQ(starts.size(), 3u);
+  const std::string all = bit_string(bytes, int64_t(bytes.size()) * 8);
+  const std::string code = "00000000000000000000000110111011";  // 0x000001BB
+  std::string bits = all.substr(0, 32) + code + all.substr(32, size_t(starts[1] - 32));
+  bits += '0';
+  while (bits.size() % 8) bits += '1';
+  bits += code + all.substr(size_t(starts[1]), size_t(end - starts[1]));
+  bits += end_bits(bits.size());
+  const fap::Stream d = fap::read_fba(bytes_of(bits), "codes");
+  ASSERT_EQ(d.frames.size(), 3u);
+  for (size_t i = 0; i < 3; ++i) EXPECT_EQ(d.frames[i], fap::read_fba(bytes, "m").frames[i]);
+}
+
 // ---- bad input --------------------------------------------------------------------------
 
 std::string error_of(std::string_view bytes) {
