@@ -2,6 +2,7 @@
 // 16-bit registers, cumulative frequencies counted from the top, and a 1 stuffed after 22
 // coded 0s so that coded data never imitates a start code (spec/fba-format.md).
 #include <algorithm>
+#include <bit>
 #include <stdexcept>
 #include <string>
 
@@ -69,22 +70,19 @@ void ArithEncoder::encode(Model& m, int s) {
   const uint32_t length = high_ - low_ + 1, total = uint32_t(m.total());
   high_ = low_ - 1 + length * uint32_t(m.cum(s)) / total;
   low_ += length * uint32_t(m.cum(s + 1)) / total;
-  for (;;) {
-    if (high_ < kQ2) {
-      follow(0);
-    } else if (low_ >= kQ2) {
-      follow(1);
-      low_ -= kQ2;
-      high_ -= kQ2;
-    } else if (low_ >= kQ1 && high_ < kQ3) {
-      ++opposite_;
-      low_ -= kQ1;
-      high_ -= kQ1;
-    } else {
-      break;
-    }
-    low_ = 2 * low_;
-    high_ = 2 * high_ + 1;
+  // As the decoder: the shared leading bits leave together (the first carries the pending
+  // opposite bits), then the underflow shifts.
+  const int k = std::countl_zero(uint16_t(low_ ^ high_));
+  if (k > 0) {
+    follow(int(low_ >> 15) & 1);
+    for (int i = 1; i < k; ++i) out(int(low_ >> (15 - i)) & 1);
+    low_ = (low_ << k) & 0xFFFF;
+    high_ = ((high_ << k) | ((1u << k) - 1)) & 0xFFFF;
+  }
+  while (low_ >= kQ1 && high_ < kQ3) {
+    ++opposite_;
+    low_ = 2 * (low_ - kQ1);
+    high_ = 2 * (high_ - kQ1) + 1;
   }
   m.update(s);
 }
@@ -115,22 +113,19 @@ int ArithDecoder::decode(Model& m) {
   const int s = m.find(int(((code_ - low_ + 1) * total - 1) / length));
   high_ = low_ - 1 + length * uint32_t(m.cum(s)) / total;
   low_ += length * uint32_t(m.cum(s + 1)) / total;
-  for (;;) {
-    if (high_ < kQ2) {
-    } else if (low_ >= kQ2) {
-      code_ -= kQ2;
-      low_ -= kQ2;
-      high_ -= kQ2;
-    } else if (low_ >= kQ1 && high_ < kQ3) {
-      code_ -= kQ1;
-      low_ -= kQ1;
-      high_ -= kQ1;
-    } else {
-      break;
-    }
-    low_ = 2 * low_;
-    high_ = 2 * high_ + 1;
-    code_ = 2 * code_ + uint32_t(next());
+  // The leading bits low and high share leave together (the loop of H.263 Annex E one
+  // shift at a time, without its unpredictable branches); then the underflow shifts.
+  const int k = std::countl_zero(uint16_t(low_ ^ high_));
+  if (k > 0) {
+    low_ = (low_ << k) & 0xFFFF;
+    high_ = ((high_ << k) | ((1u << k) - 1)) & 0xFFFF;
+    for (int i = 0; i < k; ++i) code_ = (code_ << 1) | uint32_t(next());
+    code_ &= 0xFFFF;
+  }
+  while (low_ >= kQ1 && high_ < kQ3) {
+    low_ = 2 * (low_ - kQ1);
+    high_ = 2 * (high_ - kQ1) + 1;
+    code_ = 2 * (code_ - kQ1) + uint32_t(next());
   }
   m.update(s);
   return s;
