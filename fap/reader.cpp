@@ -6,6 +6,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -13,7 +14,12 @@
 #include <cstdlib>
 #include <cstring>
 #include <bit>
+#include <type_traits>
 #include <vector>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "fap/fap.h"
 
@@ -27,6 +33,33 @@ constexpr double kInt32Min = -2147483648.0, kInt32Max = 2147483647.0;
 
 inline bool is_space(char c) { return c == ' ' || c == '\t'; }
 inline bool is_digit(char c) { return unsigned(c - '0') < 10u; }
+
+// Bit k of each: byte k of [p, p + 64) is a blank (space or tab), a '-', a digit.
+struct ByteClasses {
+  uint64_t blank = 0, minus = 0, digit = 0;
+};
+inline ByteClasses classify64(const char* p) {
+  ByteClasses c;
+#if defined(__SSE2__)
+  const __m128i space = _mm_set1_epi8(' '), tab = _mm_set1_epi8('\t'), minus = _mm_set1_epi8('-');
+  const __m128i zero = _mm_set1_epi8('0'), nine = _mm_set1_epi8(9);
+  for (int i = 0; i < 4; ++i) {
+    const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 16 * i));
+    const __m128i d = _mm_sub_epi8(v, zero);  // a digit: 0..9 unsigned
+    auto bits = [i](__m128i m) { return uint64_t(unsigned(_mm_movemask_epi8(m))) << (16 * i); };
+    c.blank |= bits(_mm_or_si128(_mm_cmpeq_epi8(v, space), _mm_cmpeq_epi8(v, tab)));
+    c.minus |= bits(_mm_cmpeq_epi8(v, minus));
+    c.digit |= bits(_mm_cmpeq_epi8(_mm_max_epu8(d, nine), nine));
+  }
+#else
+  for (int k = 0; k < 64; ++k) {
+    c.blank |= uint64_t(is_space(p[k])) << k;
+    c.minus |= uint64_t(p[k] == '-') << k;
+    c.digit |= uint64_t(is_digit(p[k])) << k;
+  }
+#endif
+  return c;
+}
 
 // A printable rendering of a token for messages (binary bytes as \xNN, long tokens cut).
 std::string show(const char* b, const char* e) {
@@ -66,7 +99,7 @@ struct Reader::Impl {
   int64_t frames = 0;
   int64_t warnings = 0;
   int64_t last_number = 0;
-  int warn_count[16] = {};
+  int64_t warn_count[16] = {};
   bool done = false;
 
   ~Impl() {
@@ -89,16 +122,38 @@ struct Reader::Impl {
     throw ParseError(diagnostic(code, std::move(msg), at, line));
   }
 
-  // A tolerated deviation: a warning (lenient) or an error (strict).
-  void deviation(int code, std::string msg, const char* at = nullptr, int64_t line = -1) {
+  // A tolerated deviation: a warning (lenient) or an error (strict). Past the first few of
+  // its code a warning is only counted: `message` (a string, or a callable that makes one)
+  // is built only for a deviation that is shown.
+  template <class Message>
+  void deviation(int code, Message&& message, const char* at = nullptr, int64_t line = -1) {
+    if (counted(code)) {
+      if constexpr (std::is_invocable_v<Message>)
+        report(code, message(), at, line);
+      else
+        report(code, std::string(message), at, line);
+    }
+  }
+
+  // Counts one deviation; true when it is to be reported (always in strict mode).
+  bool counted(int code) {
+    if (opt.strict) return true;
+    ++warnings;
+    return ++warn_count[code] <= kMaxWarningsPerCode;
+  }
+
+  // Counts n deviations of one code that are not shown (a bulk counted()).
+  void count_unshown(int code, int n) {
+    warnings += n;
+    warn_count[code] += n;
+  }
+
+  void report(int code, std::string msg, const char* at, int64_t line) {
     char c[8];
     std::snprintf(c, sizeof c, "W%02d", code);
     if (opt.strict) fail(c, std::move(msg) + " (strict mode)", at, line);
-    ++warnings;
-    int n = ++warn_count[code];
-    if (n > kMaxWarningsPerCode) return;
     Diagnostic d = diagnostic(c, std::move(msg), at, line);
-    if (n == kMaxWarningsPerCode) d.message += " (further warnings like this are counted, not shown)";
+    if (warn_count[code] == kMaxWarningsPerCode) d.message += " (further warnings like this are counted, not shown)";
     if (opt.on_warning)
       opt.on_warning(d);
     else
@@ -322,10 +377,11 @@ struct Reader::Impl {
     f.mask = std::bitset<kNumFaps>(lo) | (std::bitset<kNumFaps>(hi) << 64);
   }
 
-  // One numeric token at p; advances p. `what` names it for messages.
-  double number(const char*& p, const char* e, const std::string& what, bool integer) {
+  // One numeric token at p; advances p. what() names it for messages (built only for one).
+  template <class What>
+  double number(const char*& p, const char* e, const What& what, bool integer) {
     while (p < e && is_space(*p)) ++p;
-    if (p == e || *p == '#') fail("E09", "truncated frame: expected " + what + ", found the end of the line", p);
+    if (p == e || *p == '#') fail("E09", "truncated frame: expected " + what() + ", found the end of the line", p);
     const char* s = p;
     const char* q = p;
     bool neg = false;
@@ -337,13 +393,27 @@ struct Reader::Impl {
       if (q == e || is_space(*q) || *q == '#') {
         double v = double(neg ? -acc : acc);
         if (v < kInt32Min || v > kInt32Max)
-          fail("E11", what + ": " + show(s, q) + " is outside the 32-bit range", s);
+          fail("E11", what() + ": " + show(s, q) + " is outside the 32-bit range", s);
         p = q;
         return v;
       }
     }
-    // Slow path: decimals, exponents, and everything that is not a number at all.
+    // Decimals and exponents through from_chars; anything odd (not a number, not finite,
+    // out of range, a fraction where a whole number is due) gets its verdict from careful().
     const char* t = token_end(p, e);
+    const char* from = (*s == '+') ? s + 1 : s;
+    double v = 0;
+    auto [pp, ec] = std::from_chars(from, t, v);
+    if (ec != std::errc() || pp != t || !std::isfinite(v) || v < kInt32Min || v > kInt32Max ||
+        (integer && v != std::floor(v)))
+      v = careful(s, t, what(), integer);
+    p = t;
+    return v;
+  }
+
+  // The token [s, t) that from_chars did not take as it is: refused with its message, or
+  // (a value below 1e-308) read as 0.
+  double careful(const char* s, const char* t, const std::string& what, bool integer) {
     double v = 0;
     const char* from = (*s == '+') ? s + 1 : s;
     auto [pp, ec] = std::from_chars(from, t, v);
@@ -369,18 +439,86 @@ struct Reader::Impl {
     if (ec != std::errc() || pp != t) fail("E08", what + ": expected a number, found '" + tokstr + "'", s);
     if (v < kInt32Min || v > kInt32Max) fail("E11", what + ": " + tokstr + " is outside the 32-bit range", s);
     if (integer && v != std::floor(v)) fail("E08", what + ": expected a whole number, found '" + tokstr + "'", s);
-    p = t;
     return v;
   }
 
   int integer_field(const char*& p, const char* e, const char* fap, const char* field, int lo, int hi) {
-    std::string what = std::string(fap) + " " + field;
+    auto what = [&] { return std::string(fap) + " " + field; };
     const char* s = p;
     while (s < e && is_space(*s)) ++s;
     double v = number(p, e, what, true);
     if (v < lo || v > hi)
-      deviation(6, what + " is " + format_g(v) + ", outside " + std::to_string(lo) + ".." + std::to_string(hi), s);
+      deviation(6, [&] { return what() + " is " + format_g(v) + ", outside " + std::to_string(lo) + ".." + std::to_string(hi); },
+                s);
     return int(v);
+  }
+
+  // The low-level values of a line in the common shape (integers of an optional '-' and up
+  // to 8 digits between blanks, nothing after them), read token-parallel: the line's bytes
+  // are classified 16 at a time, which checks the characters and gives every token's start
+  // and end at once, so no token waits for the previous one's end to be found and each is
+  // summed without a branch. [begin, end) is the buffer: bytes from 8 before the line to
+  // 64 past it are loaded. False, with nothing kept, for any other line: the general path
+  // then reads it and words its messages.
+  static bool low_level_fast(const char* p, const char* e, const char* begin, const char* end, uint64_t lo, uint64_t hi,
+                             Frame& f, uint64_t negative[2]) {
+    constexpr int kMaxBytes = 1024;
+    const ptrdiff_t n = e - p;
+    if (n > kMaxBytes || end - e < 64 || p - begin < 8) return false;
+    uint16_t start[kMaxBytes / 2 + 1], stop[kMaxBytes / 2 + 1];
+    int starts = 0, stops = 0;
+    uint64_t before = 1;  // whether the byte before the chunk is a blank
+    for (ptrdiff_t k = 0; k <= n; k += 64) {  // to n included: a token may end there
+      ByteClasses c = classify64(p + k);
+      if (n - k < 64) {  // past the line: blanks
+        const uint64_t past = ~uint64_t(0) << (n - k);
+        c.blank |= past, c.minus &= ~past, c.digit &= ~past;
+      }
+      const uint64_t prev = (c.blank << 1) | before;
+      // Anything but digits, blanks and a '-' that starts a token goes to the general path.
+      if (~(c.blank | c.minus | c.digit) | (c.minus & ~prev)) return false;
+      for (uint64_t m = ~c.blank & prev; m; m &= m - 1) start[starts++] = uint16_t(k + std::countr_zero(m));
+      for (uint64_t m = c.blank & ~prev; m; m &= m - 1) stop[stops++] = uint16_t(k + std::countr_zero(m));
+      before = c.blank >> 63;
+    }
+    if (starts != std::popcount(lo) + std::popcount(hi)) return false;
+    uint64_t bad = 0, below[2] = {0, 0};
+    int j = 0;
+    for (int word = 0; word < 2; ++word)
+      for (uint64_t bits = word ? hi : lo; bits; bits &= bits - 1, ++j) {
+        const int i = std::countr_zero(bits) + 64 * word;
+        const int64_t v = short_integer(p + start[j], stop[j] - start[j], bad);
+        f.v[size_t(i)] = double(v);
+        below[word] |= (uint64_t(v) >> 63) << (i - 64 * word);
+      }
+    if (bad) return false;
+    negative[0] = below[0], negative[1] = below[1];
+    return true;
+  }
+
+  // The integer of the token [s, s + len) of digits and a leading '-' (as low_level_fast
+  // checked), without a branch: the 8 bytes that end with the token are loaded (so its
+  // digits are the top bytes, and no shift by a variable count is needed), then summed in
+  // pairs, fours, then all eight. `bad` gets a bit set unless there are 1 to 8 digits.
+  static int64_t short_integer(const char* s, int len, uint64_t& bad) {
+    static constexpr auto kTop = [] {  // kTop[d]: the top d bytes
+      std::array<uint64_t, 16> t{};
+      for (int d = 1; d <= 8; ++d) t[size_t(d)] = ~uint64_t(0) << (64 - 8 * d);
+      return t;
+    }();
+    constexpr uint64_t kZeros = 0x3030303030303030u;
+    const int neg = s[0] == '-';
+    const int digits = len - neg;
+    bad |= uint64_t(unsigned(digits - 1) >= 8u);
+    uint64_t w;
+    std::memcpy(&w, s + len - 8, 8);
+    const uint64_t keep = kTop[size_t(digits & 15)];
+    uint64_t x = (w & keep) - (kZeros & keep);
+    x = x * 10 + (x >> 8);
+    x = (((x & 0x000000FF000000FFu) * (100 + (1000000ull << 32))) +
+         (((x >> 16) & 0x000000FF000000FFu) * (1 + (10000ull << 32)))) >> 32;
+    const int64_t value = int64_t(uint32_t(x)), sign = -int64_t(neg);
+    return (value ^ sign) - sign;  // no branch on the sign: it is as random as the values
   }
 
   // Where FAP i+1's value is on the value line starting at p (for a message's column; the
@@ -399,10 +537,12 @@ struct Reader::Impl {
     const char* const b0 = p;
     const char* s = p;
     while (s < e && is_space(*s)) ++s;
-    double num = number(p, e, "the frame number", true);
+    double num = number(p, e, [] { return std::string("the frame number"); }, true);
     f.number = int64_t(num);
     if (frames > 0 && f.number <= last_number)
-      deviation(3, "frame number " + std::to_string(f.number) + " does not increase (previous " + std::to_string(last_number) + ")", s);
+      deviation(3, [&] {
+        return "frame number " + std::to_string(f.number) + " does not increase (previous " + std::to_string(last_number) + ")";
+      }, s);
     last_number = f.number;
     if (f.mask[0]) {
       const char* n = "FAP 1 (viseme)";
@@ -423,29 +563,18 @@ struct Reader::Impl {
     // Low-level FAPs 3..68 in order: walk the set bits of the mask.
     const uint64_t lo = (f.mask & std::bitset<kNumFaps>(~uint64_t(0))).to_ullong() & ~uint64_t(3);
     const uint64_t hi = (f.mask >> 64).to_ullong();
-    uint64_t negative_lo = 0, negative_hi = 0;
-    for (int word = 0; word < 2; ++word) {
-      for (uint64_t bits = word ? hi : lo; bits; bits &= bits - 1) {
-        const int i = std::countr_zero(bits) + 64 * word;
-        // Inline integer fast path; number() handles everything else with full messages.
-        const char* q = p;
-        while (q < e && is_space(*q)) ++q;
-        const bool neg = q < e && *q == '-';
-        q += neg;
-        const char* d0 = q;
-        int64_t acc = 0;
-        while (q < e && is_digit(*q) && q - d0 < 10) acc = acc * 10 + (*q++ - '0');
-        double v;
-        if (q > d0 && (q == e || is_space(*q) || *q == '#') && acc <= 2147483647 + int64_t(neg)) {
-          v = double(neg ? -acc : acc);
-          p = q;
-        } else {
-          const FapInfo& fi = fap_table()[size_t(i)];
-          v = number(p, e, "FAP " + std::to_string(i + 1) + " (" + fi.name + ")", false);
+    uint64_t negative[2] = {0, 0};
+    if (low_level_fast(p, e, data, data + size, lo, hi, f, negative)) {
+      p = e;
+    } else {
+      for (int word = 0; word < 2; ++word)
+        for (uint64_t bits = word ? hi : lo; bits; bits &= bits - 1) {
+          const int i = std::countr_zero(bits) + 64 * word;
+          const double v =
+              number(p, e, [i] { return "FAP " + std::to_string(i + 1) + " (" + fap_table()[size_t(i)].name + ")"; }, false);
+          f.v[size_t(i)] = v;
+          negative[word] |= uint64_t(v < 0) << (i - 64 * word);
         }
-        f.v[size_t(i)] = v;
-        if (v < 0) (word ? negative_hi : negative_lo) |= uint64_t(1) << (i - 64 * word);
-      }
     }
     while (p < e && is_space(*p)) ++p;
     if (p < e && *p != '#') {
@@ -465,11 +594,24 @@ struct Reader::Impl {
       fail("E14", "frame has more values than its mask line sets (" + std::to_string(f.mask.count()) +
                       " FAPs): unexpected '" + show(p, t) + "'" + hint, p);
     }
-    if ((negative_lo & unidirectional_lo_) | (negative_hi & unidirectional_hi_))
-      for (int i = 2; i < kNumFaps; ++i)
-        if (f.mask[size_t(i)] && f.v[size_t(i)] < 0 && !fap_table()[size_t(i)].bidirectional)
-          deviation(7, "FAP " + std::to_string(i + 1) + " (" + fap_table()[size_t(i)].name + ") is unidirectional but " +
-                           format_g(f.v[size_t(i)]), value_token(b0, e, f, i));
+    const uint64_t below_lo = negative[0] & unidirectional_lo_, below_hi = negative[1] & unidirectional_hi_;
+    if (below_lo | below_hi) unidirectional_below_zero(b0, e, f, below_lo, below_hi);
+  }
+
+  // W07 for each unidirectional FAP below 0 (bit i of lo/hi: FAP i+1 / i+65), in FAP
+  // order; once no more of them are shown they are only counted.
+  void unidirectional_below_zero(const char* line, const char* e, const Frame& f, uint64_t lo, uint64_t hi) {
+    if (!opt.strict && warn_count[7] >= kMaxWarningsPerCode) {
+      count_unshown(7, std::popcount(lo) + std::popcount(hi));
+      return;
+    }
+    for (int word = 0; word < 2; ++word)
+      for (uint64_t bits = word ? hi : lo; bits; bits &= bits - 1) {
+        const int i = std::countr_zero(bits) + 64 * word;
+        if (counted(7))
+          report(7, "FAP " + std::to_string(i + 1) + " (" + fap_table()[size_t(i)].name + ") is unidirectional but " +
+                        format_g(f.v[size_t(i)]), value_token(line, e, f, i), -1);
+      }
   }
 
   // Bit i set: FAP i+1 is unidirectional (values below 0 are a deviation).
@@ -507,7 +649,7 @@ struct Reader::Impl {
   void finish() {
     done = true;
     if (frames != header.declared)
-      deviation(2, "header declares " + std::to_string(header.declared) + " frames, the file has " + std::to_string(frames),
+      deviation(2, [&] { return "header declares " + std::to_string(header.declared) + " frames, the file has " + std::to_string(frames); },
                 nullptr, 1);
   }
 };

@@ -1,5 +1,6 @@
 // feri dump: the conformance dump format (../shared/conformance/README.md, spec/fap-format.md).
 #include <charconv>
+#include <cmath>
 #include <cstdio>
 
 #include "tools/atomic_output.h"
@@ -7,6 +8,19 @@
 #include "tools/fap_input.h"
 
 namespace feri::tools {
+namespace {
+
+// Appends v as C's "%g" writes it. Whole numbers below 1e6 (what FAP files hold), which
+// "%g" writes as plain integers, go through to_chars: snprintf costs far more per value.
+void append_g(std::string& out, double v) {
+  char num[32];
+  const bool plain_integer = v > -1e6 && v < 1e6 && v == double(int(v)) && !(v == 0 && std::signbit(v));
+  const char* end = plain_integer ? std::to_chars(num, num + sizeof num, int(v)).ptr
+                                  : num + std::snprintf(num, sizeof num, "%g", v);
+  out.append(num, size_t(end - num));
+}
+
+}  // namespace
 
 Action setup_dump(CLI::App& app) {
   auto in = std::make_shared<std::string>();
@@ -43,8 +57,7 @@ Action setup_dump(CLI::App& app) {
           buf += std::to_string(x.select1) + ":" + std::to_string(x.intensity1) + ":" + std::to_string(x.select2) + ":" +
                  std::to_string(x.intensity2) + ":" + std::to_string(x.init_face) + ":" + std::to_string(x.def);
         } else {
-          int len = std::snprintf(num, sizeof num, "%g", f.value(n));
-          buf.append(num, size_t(len));
+          append_g(buf, f.value(n));
         }
       }
       buf += '\n';

@@ -1,9 +1,10 @@
 // feri: a thin command line over the fap, render and feri libraries.
 //
 // Two executables share this table. `feri` carries the FAP-file commands and starts in
-// milliseconds; the commands that need images, video and models (OpenImageIO, libav,
-// dlib, Ceres: hundreds of shared libraries that take most of a second to load) live in
-// `feri-media` beside it, and `feri` hands those over with exec, arguments unchanged.
+// about a millisecond (it links no OpenCV, whose start-up alone costs tens); the commands
+// that need images, video and models (OpenImageIO, libav, dlib, Ceres: hundreds of shared
+// libraries that take most of a second to load), and plot, which draws with OpenCV, live
+// in `feri-media` beside it, and `feri` hands those over with exec, arguments unchanged.
 #include <unistd.h>
 
 #include <climits>
@@ -33,7 +34,7 @@ const Command kCommands[] = {
     {"dump", "Print every frame in the conformance dump format (one TSV line per frame)", LIGHT(setup_dump)},
     {"check", "Validate a FAP file (exit 0 clean, 3 warnings, 1 refused, 2 cannot read)", LIGHT(setup_check)},
     {"convert", "Rewrite a FAP file in another dialect, policy or frame rate", LIGHT(setup_convert)},
-    {"plot", "Draw FAP curves over time into a PNG picture", LIGHT(setup_plot)},
+    {"plot", "Draw FAP curves over time into a PNG picture", MEDIA(setup_plot)},
     {"render", "Render a FAP file on one or more faces into a video (H.264, FFV1) or frames (PNG, EXR)", MEDIA(setup_render)},
     {"fit", "Fit the face mesh to a frontal neutral photo and write a face model (JSON)", MEDIA(setup_fit)},
     {"track", "Track a video of a real face and write its FAPs (.fap), edge curves and an overlay", MEDIA(setup_track)},

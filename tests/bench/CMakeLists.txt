@@ -8,6 +8,8 @@ function(feri_bench name)
 endfunction()
 
 feri_bench(bench_fap SOURCES bench_fap.cpp LIBS fap)
+target_compile_definitions(bench_fap PRIVATE FERI_BIN="$<TARGET_FILE:feri>")
+add_dependencies(bench_fap feri)
 feri_bench(bench_warp SOURCES bench_warp.cpp LIBS feri_render)
 feri_bench(bench_fit SOURCES bench_fit.cpp LIBS feri_render)
 target_compile_definitions(bench_fit PRIVATE FERI_BIN="$<TARGET_FILE:feri>")

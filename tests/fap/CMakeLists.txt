@@ -2,7 +2,7 @@
 # vectors in tests/vectors) and end-to-end tests of the feri command line.
 find_package(nlohmann_json QUIET)
 feri_test(test_fap
-  SOURCES test_table.cpp test_rate.cpp test_reader.cpp test_errors.cpp test_writer.cpp
+  SOURCES test_table.cpp test_rate.cpp test_reader.cpp test_reader_values.cpp test_errors.cpp test_writer.cpp
           test_resolver.cpp test_encoder.cpp test_conformance.cpp test_cli.cpp
   LIBS fap)
 if(TARGET nlohmann_json::nlohmann_json)
