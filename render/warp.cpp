@@ -175,16 +175,37 @@ inline uint32_t sample_sse2(const uchar* p0, const uchar* p1, int widx) {
 }
 #endif
 
+// Row y's map to the source, in 1/32 pixel: X(x) = (X0 + round(ax * x)) >> 5, as OpenCV's
+// warpAffine: row offset rounded to 1/1024, column term rounded per pixel, then to 1/32.
+struct RowMap {
+  int X0, Y0;
+  double ax, ay;
+  RowMap(const Setup& t, int y)
+      : X0(round_int((t.m[1] * y + t.m[2]) * kAbScale) + kRoundDelta),
+        Y0(round_int((t.m[4] * y + t.m[5]) * kAbScale) + kRoundDelta),
+        ax(t.m[0] * kAbScale),
+        ay(t.m[3] * kAbScale) {}
+  int X(int x) const { return (X0 + round_int(ax * x)) >> (kAbBits - kInterBits); }
+  int Y(int x) const { return (Y0 + round_int(ay * x)) >> (kAbBits - kInterBits); }
+};
+
+// Whether every tap of the span [x0, x1] lies where the unclamped path may read (8 bytes
+// from each tap pair: columns 0..w-3, rows 0..h-2). The map is monotone along the row, so
+// the span's two ends bound it. A triangle that reaches the image border (clamp) mostly
+// has spans well inside: those take the vector path, with the same pixels.
+bool taps_inside(const RowMap& r, int w, int h, int x0, int x1) {
+  const int ix0 = r.X(x0) >> kInterBits, ix1 = r.X(x1) >> kInterBits;
+  const int iy0 = r.Y(x0) >> kInterBits, iy1 = r.Y(x1) >> kInterBits;
+  return std::min(ix0, ix1) >= 0 && std::max(ix0, ix1) <= w - 3 && std::min(iy0, iy1) >= 0 && std::max(iy0, iy1) <= h - 2;
+}
+
 template <bool Clamp>
-void warp_span(const Setup& t, const cv::Mat& src, uchar* drow, int y, int x0, int x1) {
+void warp_span(const RowMap& r, const cv::Mat& src, uchar* drow, int x0, int x1) {
   const int w = src.cols, h = src.rows;
   const size_t step = src.step[0];
   const uchar* base = src.data;
-  // As OpenCV's warpAffine: row offset rounded to 1/1024, column term rounded per pixel,
-  // then rounded to 1/32.
-  const int X0 = round_int((t.m[1] * y + t.m[2]) * kAbScale) + kRoundDelta;
-  const int Y0 = round_int((t.m[4] * y + t.m[5]) * kAbScale) + kRoundDelta;
-  const double ax = t.m[0] * kAbScale, ay = t.m[3] * kAbScale;
+  const int X0 = r.X0, Y0 = r.Y0;
+  const double ax = r.ax, ay = r.ay;
   uchar* d = drow + 3 * x0;
   int x = x0;
 #if FERI_WARP_SSE2
@@ -301,10 +322,11 @@ void Warper::warp(const cv::Mat& src, std::span<const cv::Point2f> src_pts, std:
         row_span(t, y, w, x0, x1);
         if (x0 > x1) continue;
         count += x1 - x0 + 1;
-        if (t.clamp)
-          warp_span<true>(t, src, dst.ptr(y), y, x0, x1);
+        const RowMap r(t, y);
+        if (t.clamp && !taps_inside(r, w, h, x0, x1))
+          warp_span<true>(r, src, dst.ptr(y), x0, x1);
         else
-          warp_span<false>(t, src, dst.ptr(y), y, x0, x1);
+          warp_span<false>(r, src, dst.ptr(y), x0, x1);
       }
     }
     pixels.fetch_add(count, std::memory_order_relaxed);

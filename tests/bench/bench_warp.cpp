@@ -34,6 +34,7 @@ using feri::render::Tri;
 
 constexpr int kFrames = 64;  // distinct deformation frames, cycled
 const char* kPreset = "veryfast";
+const char* const kPresets[] = {"veryfast", "medium"};  // the fitted-face pairs' presets, by argument
 
 struct Scene {
   cv::Mat photo;
@@ -128,12 +129,13 @@ std::string temp_mp4() {
 constexpr int kEncodeFrames = 150;
 
 // Encodes kEncodeFrames frames, produced by `frame(i)`, into an H.264 file per iteration.
-void encode_frames(benchmark::State& state, cv::Size size, const std::function<const cv::Mat&(int)>& frame) {
+void encode_frames(benchmark::State& state, cv::Size size, const std::function<const cv::Mat&(int)>& frame,
+                   const char* preset = kPreset) {
   const std::string path = temp_mp4();
   int64_t n = 0;
   for (auto _ : state) {
     feri::render::VideoOptions o;
-    o.preset = kPreset;
+    o.preset = preset;
     o.rate = {25, 1};
     auto v = feri::render::open_video(path, size, o);
     for (int i = 0; i < kEncodeFrames; ++i) v->write(frame(i));
@@ -168,6 +170,8 @@ BENCHMARK(BM_WarpAndEncode)->Unit(benchmark::kMillisecond)->UseRealTime()->Itera
 
 // The real thing: the default face fitted with the template mesh (render::default_face),
 // frames of a smile with the jaw opening, through Deformer + Compositor (eyes, mouth cavity).
+// With head motion (as tracked and player-written streams have), FAPs 48-50 (pitch, yaw,
+// roll) also move in every frame, so the whole head and the rings around it are warped.
 struct FaceScene {
   feri::render::FaceModel model;
   cv::Mat photo;
@@ -175,7 +179,7 @@ struct FaceScene {
   std::vector<Tri> tris;
   std::vector<fap::Frame> frames;
   std::vector<std::vector<cv::Point2f>> deformed;
-  FaceScene() {
+  explicit FaceScene(bool head_motion) {
     std::optional<feri::render::LandmarkDetector> d;
     model = feri::render::default_face([&]() -> const feri::render::LandmarkDetector& {
       if (!d) d.emplace();
@@ -192,14 +196,18 @@ struct FaceScene {
       for (int n : {6, 7, 53, 54}) f.set(n, 120 * w);
       f.set(3, 400 * w);
       f.set(31, 150 * w), f.set(32, 150 * w);
+      if (head_motion) {  // about +-6, +-9 and +-4 degrees (1e-5 rad units)
+        const double a = 2 * M_PI * i / kFrames;
+        f.set(48, 10000 * std::sin(a)), f.set(49, 16000 * std::sin(2 * a + 1)), f.set(50, 7000 * std::cos(a));
+      }
       frames.push_back(f);
       deformed.push_back(def.deform(f));
     }
   }
 };
-const FaceScene& face_scene() {
-  static FaceScene s;
-  return s;
+const FaceScene& face_scene(bool head_motion = false) {
+  static FaceScene still(false), moving(true);
+  return head_motion ? moving : still;
 }
 
 void BM_FaceBaselinePerTriangle(benchmark::State& state) {
@@ -216,7 +224,7 @@ BENCHMARK(BM_FaceBaselinePerTriangle)->Unit(benchmark::kMillisecond)->UseRealTim
 
 // Deformation (FAPs to vertices, thin-plate spline) + warp + eyes + mouth, per frame.
 void BM_FaceDeformComposite(benchmark::State& state) {
-  const FaceScene& s = face_scene();
+  const FaceScene& s = face_scene(state.range(1));
   feri::render::Deformer def(s.model);
   feri::render::Compositor comp(s.model, s.photo, int(state.range(0)));
   std::vector<cv::Point2f> pts;
@@ -230,12 +238,15 @@ void BM_FaceDeformComposite(benchmark::State& state) {
   }
   set_fps(state, n);
 }
-BENCHMARK(BM_FaceDeformComposite)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_FaceDeformComposite)
+    ->ArgNames({"threads", "head"})
+    ->Args({1, 0})->Args({2, 0})->Args({1, 1})->Args({2, 1})
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // x264 alone on the same fitted-face frames, rendered beforehand: the fair baseline for
 // BM_FaceRenderAndEncode (the encoder's speed depends on the content).
 void BM_FaceEncodeOnly(benchmark::State& state) {
-  const FaceScene& s = face_scene();
+  const FaceScene& s = face_scene(state.range(0));
   feri::render::Deformer def(s.model);
   feri::render::Compositor comp(s.model, s.photo);
   std::vector<cv::Mat> rendered(kFrames);
@@ -245,13 +256,13 @@ void BM_FaceEncodeOnly(benchmark::State& state) {
     comp.render(pts, s.frames[size_t(i)], rendered[size_t(i)]);
     rendered[size_t(i)] = rendered[size_t(i)].clone();
   }
-  encode_frames(state, s.photo.size(), [&](int i) -> const cv::Mat& { return rendered[size_t(i % kFrames)]; });
+  encode_frames(state, s.photo.size(), [&](int i) -> const cv::Mat& { return rendered[size_t(i % kFrames)]; },
+                kPresets[state.range(1)]);
 }
-BENCHMARK(BM_FaceEncodeOnly)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 
 // The render loop of `feri render` on the fitted face, into H.264 at the same preset as BM_EncodeOnly.
 void BM_FaceRenderAndEncode(benchmark::State& state) {
-  const FaceScene& s = face_scene();
+  const FaceScene& s = face_scene(state.range(0));
   feri::render::Deformer def(s.model);
   feri::render::Compositor comp(s.model, s.photo);
   std::vector<cv::Point2f> pts;
@@ -261,9 +272,19 @@ void BM_FaceRenderAndEncode(benchmark::State& state) {
     def.deform(f, pts);
     comp.render(pts, f, frame);
     return frame;
-  });
+  }, kPresets[state.range(1)]);
 }
-BENCHMARK(BM_FaceRenderAndEncode)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
+
+// Each pair in turn (encode alone, then render + encode), so that both of a pair see the
+// same load on the machine: still face and head motion, at veryfast and at medium.
+#define FACE_ENCODE_PAIR(head, preset)                                                                            \
+  BENCHMARK(BM_FaceEncodeOnly)->ArgNames({"head", "preset"})->Args({head, preset})->Unit(benchmark::kMillisecond) \
+      ->UseRealTime()->Iterations(3);                                                                             \
+  BENCHMARK(BM_FaceRenderAndEncode)->ArgNames({"head", "preset"})->Args({head, preset})                           \
+      ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3)
+FACE_ENCODE_PAIR(0, 0);
+FACE_ENCODE_PAIR(1, 0);
+FACE_ENCODE_PAIR(1, 1);
 
 // Console output as usual, plus the fps of every run kept for the summary.
 class Reporter : public benchmark::ConsoleReporter {
@@ -306,18 +327,26 @@ int main(int argc, char** argv) {
   if (enc > 0)
     std::printf("  x264 (%s) encode only: %.0f, warp + encode: %.0f = %.0f%% of encode only\n", kPreset, enc, e2e,
                 100 * e2e / enc);
-  const double fbase = get("BM_FaceBaselinePerTriangle"), fcomp = get("BM_FaceDeformComposite/threads:2"),
-               fcomp1 = get("BM_FaceDeformComposite/threads:1"), fe2e = get("BM_FaceRenderAndEncode"),
-               fenc = get("BM_FaceEncodeOnly");
+  const double fbase = get("BM_FaceBaselinePerTriangle");
   if (fbase > 0) {
     std::printf("fitted default face (%zu triangles):\n", face_scene().tris.size());
     std::printf("  baseline per-triangle warpAffine+mask: %8.0f\n", fbase);
-    std::printf("  deform + composite, 2 threads:         %8.0f  = %.1fx baseline (1 thread: %.0f)\n", fcomp,
-                fcomp / fbase, fcomp1);
   }
-  if (fenc > 0 && fe2e > 0)
-    std::printf("  x264 (%s) on these frames alone: %.0f, deform + composite + x264: %.0f = %.0f%% of encode only\n",
-                kPreset, fenc, fe2e, 100 * fe2e / fenc);
+  for (int head : {0, 1}) {
+    const std::string h = "/head:" + std::to_string(head);
+    const double comp2 = get("BM_FaceDeformComposite/threads:2" + h), comp1 = get("BM_FaceDeformComposite/threads:1" + h);
+    if (comp2 > 0)
+      std::printf("  deform + composite, %s: %6.0f with 2 threads, %6.0f with 1\n", head ? "head moving" : "still head ",
+                  comp2, comp1);
+  }
+  for (int head : {0, 1})
+    for (int preset : {0, 1}) {
+      const std::string a = "/head:" + std::to_string(head) + "/preset:" + std::to_string(preset);
+      const double alone = get("BM_FaceEncodeOnly" + a), all = get("BM_FaceRenderAndEncode" + a);
+      if (alone > 0 && all > 0)
+        std::printf("  %s, x264 %-8s alone %5.0f, deform + composite + x264 %5.0f = %3.0f%% of x264 alone\n",
+                    head ? "head moving" : "still head ", kPresets[preset], alone, all, 100 * all / alone);
+    }
   benchmark::Shutdown();
   return 0;
 }
