@@ -20,6 +20,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
+#include <ctime>
 #include <cstdio>
 #include <optional>
 #include <filesystem>
@@ -84,6 +85,12 @@ void baseline_warp(const cv::Mat& src, const std::vector<cv::Point2f>& sp, const
   }
 }
 
+double process_cpu_seconds() {
+  timespec t;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
 void set_fps(benchmark::State& state, int64_t frames) {
   state.counters["fps"] = benchmark::Counter(double(frames), benchmark::Counter::kIsRate);
 }
@@ -133,6 +140,7 @@ void encode_frames(benchmark::State& state, cv::Size size, const std::function<c
                    const char* preset = kPreset) {
   const std::string path = temp_mp4();
   int64_t n = 0;
+  const double cpu0 = process_cpu_seconds();
   for (auto _ : state) {
     feri::render::VideoOptions o;
     o.preset = preset;
@@ -144,6 +152,9 @@ void encode_frames(benchmark::State& state, cv::Size size, const std::function<c
   }
   std::filesystem::remove(path);
   set_fps(state, n);
+  // Frames per second of CPU time over all threads: what the frames cost, whatever the load
+  // on the machine (on an idle one, with every core busy, the two rates agree).
+  state.counters["cpu_fps"] = double(n) / (process_cpu_seconds() - cpu0);
 }
 
 // x264 alone on frames rendered beforehand.
@@ -289,14 +300,14 @@ FACE_ENCODE_PAIR(1, 1);
 // Console output as usual, plus the fps of every run kept for the summary.
 class Reporter : public benchmark::ConsoleReporter {
  public:
-  std::map<std::string, double> fps;
+  std::map<std::string, double> fps, cpu_fps;
   void ReportRuns(const std::vector<Run>& runs) override {
     ConsoleReporter::ReportRuns(runs);
     for (const auto& r : runs) {
-      auto it = r.counters.find("fps");
-      if (it == r.counters.end()) continue;
       // One figure per benchmark: the run itself, or the median of --benchmark_repetitions.
-      if (r.run_type == Run::RT_Iteration || r.aggregate_name == "median") fps[r.run_name.str()] = it->second.value;
+      if (r.run_type != Run::RT_Iteration && r.aggregate_name != "median") continue;
+      if (auto it = r.counters.find("fps"); it != r.counters.end()) fps[r.run_name.str()] = it->second.value;
+      if (auto it = r.counters.find("cpu_fps"); it != r.counters.end()) cpu_fps[r.run_name.str()] = it->second.value;
     }
   }
 };
@@ -307,8 +318,8 @@ int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
   Reporter rep;
   benchmark::RunSpecifiedBenchmarks(&rep);
-  auto get = [&](const std::string& prefix) {
-    for (const auto& [name, v] : rep.fps)
+  auto get = [&](const std::string& prefix, const std::map<std::string, double>* from = nullptr) {
+    for (const auto& [name, v] : from ? *from : rep.fps)
       if (name.rfind(prefix, 0) == 0) return v;
     return 0.0;
   };
@@ -343,9 +354,12 @@ int main(int argc, char** argv) {
     for (int preset : {0, 1}) {
       const std::string a = "/head:" + std::to_string(head) + "/preset:" + std::to_string(preset);
       const double alone = get("BM_FaceEncodeOnly" + a), all = get("BM_FaceRenderAndEncode" + a);
+      const double cpu_alone = get("BM_FaceEncodeOnly" + a, &rep.cpu_fps), cpu_all = get("BM_FaceRenderAndEncode" + a, &rep.cpu_fps);
       if (alone > 0 && all > 0)
-        std::printf("  %s, x264 %-8s alone %5.0f, deform + composite + x264 %5.0f = %3.0f%% of x264 alone\n",
-                    head ? "head moving" : "still head ", kPresets[preset], alone, all, 100 * all / alone);
+        std::printf("  %s, x264 %-8s alone %5.0f, deform + composite + x264 %5.0f = %3.0f%% of x264 alone "
+                    "(per CPU second: %.0f, %.0f = %.0f%%)\n",
+                    head ? "head moving" : "still head ", kPresets[preset], alone, all, 100 * all / alone, cpu_alone,
+                    cpu_all, 100 * cpu_all / cpu_alone);
     }
   benchmark::Shutdown();
   return 0;
