@@ -14,6 +14,10 @@
 #include <emmintrin.h>
 #define FERI_WARP_SSE2 1
 #endif
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+#define FERI_WARP_AVX2 1  // compiled for AVX2 in its own functions, used where the CPU has it
+#endif
 
 namespace feri::render {
 namespace {
@@ -199,6 +203,66 @@ bool taps_inside(const RowMap& r, int w, int h, int x0, int x1) {
   return std::min(ix0, ix1) >= 0 && std::max(ix0, ix1) <= w - 3 && std::min(iy0, iy1) >= 0 && std::max(iy0, iy1) <= h - 2;
 }
 
+#if FERI_WARP_AVX2
+#define FERI_AVX2 __attribute__((target("avx2")))
+// One channel of eight pixels: the taps' bytes (of the 32 bits gathered at each top-left tap
+// and at the tap right of it, in the row and the row below) paired as 16-bit values and
+// multiplied with the paired weights, rounded as the scalar path rounds.
+template <int C>
+FERI_AVX2 inline __m256i channel_avx2(__m256i g00, __m256i g01, __m256i g10, __m256i g11, __m256i wtop, __m256i wbot) {
+  const __m256i low = _mm256_set1_epi32(0xFF), high = _mm256_set1_epi32(0xFF0000);
+  const __m256i top = _mm256_or_si256(_mm256_and_si256(_mm256_srli_epi32(g00, 8 * C), low),
+                                      _mm256_and_si256(_mm256_slli_epi32(g01, 16 - 8 * C), high));
+  const __m256i bottom = _mm256_or_si256(_mm256_and_si256(_mm256_srli_epi32(g10, 8 * C), low),
+                                         _mm256_and_si256(_mm256_slli_epi32(g11, 16 - 8 * C), high));
+  const __m256i sum = _mm256_add_epi32(_mm256_madd_epi16(top, wtop), _mm256_madd_epi16(bottom, wbot));
+  return _mm256_srai_epi32(_mm256_add_epi32(sum, _mm256_set1_epi32(1 << (2 * kInterBits - 1))), 2 * kInterBits);
+}
+
+// Eight pixels at a time of an unclamped span from x, while eight are left (the first
+// half's 16-byte store runs 4 bytes into the second half, which is stored after it).
+// Returns where it stopped; the same sums as the other paths, so the same pixels.
+FERI_AVX2 int warp_span_avx2(const RowMap& r, const uchar* base, int step, uchar* d, int x, int x1) {
+  const __m256d vax = _mm256_set1_pd(r.ax), vay = _mm256_set1_pd(r.ay), eight = _mm256_set1_pd(8.0);
+  const __m256i vX0 = _mm256_set1_epi32(r.X0), vY0 = _mm256_set1_epi32(r.Y0);
+  const __m256i frac = _mm256_set1_epi32(kInterSize - 1), one = _mm256_set1_epi32(kInterSize);
+  const __m256i vstep = _mm256_set1_epi32(step), pixel = _mm256_set1_epi32(3);  // bytes per pixel
+  const __m256i pack = _mm256_setr_epi8(0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1,  //
+                                        0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1);
+  const int* b = reinterpret_cast<const int*>(base);
+  __m256d vx0 = _mm256_setr_pd(x, x + 1, x + 2, x + 3), vx1 = _mm256_setr_pd(x + 4, x + 5, x + 6, x + 7);
+  for (; x + 7 <= x1; x += 8, d += 24) {
+    const __m256i X = _mm256_srai_epi32(
+        _mm256_add_epi32(_mm256_setr_m128i(_mm256_cvtpd_epi32(_mm256_mul_pd(vax, vx0)), _mm256_cvtpd_epi32(_mm256_mul_pd(vax, vx1))), vX0),
+        kAbBits - kInterBits);
+    const __m256i Y = _mm256_srai_epi32(
+        _mm256_add_epi32(_mm256_setr_m128i(_mm256_cvtpd_epi32(_mm256_mul_pd(vay, vx0)), _mm256_cvtpd_epi32(_mm256_mul_pd(vay, vx1))), vY0),
+        kAbBits - kInterBits);
+    vx0 = _mm256_add_pd(vx0, eight), vx1 = _mm256_add_pd(vx1, eight);
+    const __m256i fx = _mm256_and_si256(X, frac), fy = _mm256_and_si256(Y, frac);
+    const __m256i off = _mm256_add_epi32(_mm256_mullo_epi32(_mm256_srai_epi32(Y, kInterBits), vstep),
+                                         _mm256_mullo_epi32(_mm256_srai_epi32(X, kInterBits), pixel));
+    const __m256i below = _mm256_add_epi32(off, vstep);
+    const __m256i g00 = _mm256_i32gather_epi32(b, off, 1), g01 = _mm256_i32gather_epi32(b, _mm256_add_epi32(off, pixel), 1);
+    const __m256i g10 = _mm256_i32gather_epi32(b, below, 1), g11 = _mm256_i32gather_epi32(b, _mm256_add_epi32(below, pixel), 1);
+    const __m256i wx = _mm256_or_si256(_mm256_sub_epi32(one, fx), _mm256_slli_epi32(fx, 16));  // (32 - fx, fx)
+    const __m256i wtop = _mm256_mullo_epi32(wx, _mm256_sub_epi32(one, fy)), wbot = _mm256_mullo_epi32(wx, fy);
+    __m256i bgr = channel_avx2<0>(g00, g01, g10, g11, wtop, wbot);
+    bgr = _mm256_or_si256(bgr, _mm256_slli_epi32(channel_avx2<1>(g00, g01, g10, g11, wtop, wbot), 8));
+    bgr = _mm256_or_si256(bgr, _mm256_slli_epi32(channel_avx2<2>(g00, g01, g10, g11, wtop, wbot), 16));
+    bgr = _mm256_shuffle_epi8(bgr, pack);  // per half: 4 pixels of 3 bytes, then 4 spare bytes
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(d), _mm256_castsi256_si128(bgr));
+    const __m128i second = _mm256_extracti128_si256(bgr, 1);
+    _mm_storel_epi64(reinterpret_cast<__m128i*>(d + 12), second);
+    const uint32_t last = uint32_t(_mm_cvtsi128_si32(_mm_srli_si128(second, 8)));
+    std::memcpy(d + 20, &last, 4);
+  }
+  return x;
+}
+
+const bool kHasAvx2 = __builtin_cpu_supports("avx2");
+#endif
+
 template <bool Clamp>
 void warp_span(const RowMap& r, const cv::Mat& src, uchar* drow, int x0, int x1) {
   const int w = src.cols, h = src.rows;
@@ -210,6 +274,12 @@ void warp_span(const RowMap& r, const cv::Mat& src, uchar* drow, int x0, int x1)
   int x = x0;
 #if FERI_WARP_SSE2
   if constexpr (!Clamp) {
+#if FERI_WARP_AVX2
+    if (kHasAvx2 && x1 - x >= 7) {
+      x = warp_span_avx2(r, base, int(step), d, x, x1);
+      d = drow + 3 * x;
+    }
+#endif
     // Two pixels at a time: both coordinates of both pixels rounded in one instruction
     // each (_mm_cvtpd_epi32 rounds like cvRound).
     const __m128d vax = _mm_set1_pd(ax), vay = _mm_set1_pd(ay), two = _mm_set1_pd(2.0);
@@ -265,7 +335,7 @@ void warp_span(const RowMap& r, const cv::Mat& src, uchar* drow, int x0, int x1)
 }  // namespace
 
 
-Warper::Warper(int threads) {
+Warper::Warper(int threads, bool vector) : vector_(vector) {
   pool_ = std::make_unique<TaskPool>(threads);
 }
 Warper::~Warper() = default;
@@ -323,7 +393,7 @@ void Warper::warp(const cv::Mat& src, std::span<const cv::Point2f> src_pts, std:
         if (x0 > x1) continue;
         count += x1 - x0 + 1;
         const RowMap r(t, y);
-        if (t.clamp && !taps_inside(r, w, h, x0, x1))
+        if (!vector_ || (t.clamp && !taps_inside(r, w, h, x0, x1)))
           warp_span<true>(r, src, dst.ptr(y), x0, x1);
         else
           warp_span<false>(r, src, dst.ptr(y), x0, x1);

@@ -38,7 +38,9 @@ using Tri = std::array<int, 3>;  // vertex indices
 class Warper {
  public:
   // threads: worker count including the calling thread; 0 = std::thread::hardware_concurrency().
-  explicit Warper(int threads = 0);
+  // vector = false samples every pixel on the scalar path: the reference that the SSE2 and
+  // AVX2 paths (chosen by the CPU) must equal pixel for pixel, for tests.
+  explicit Warper(int threads = 0, bool vector = true);
   ~Warper();
   Warper(const Warper&) = delete;
   Warper& operator=(const Warper&) = delete;
@@ -61,6 +63,7 @@ class Warper {
 
  private:
   std::unique_ptr<TaskPool> pool_;
+  bool vector_;
   Stats stats_;
 };
 

@@ -189,6 +189,23 @@ TEST(Warp, ThreadCountDoesNotChangeTheResult) {
   EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0);
 }
 
+TEST(Warp, VectorPathsGiveTheScalarPathsPixels) {
+  // Every vertex moves (as with head motion): the SSE2/AVX2 paths, the spans of triangles
+  // reaching the border whose taps lie inside included, against the scalar path.
+  cv::Mat img = photo();
+  auto mesh = feri::test::delaunay_mesh(img.size());
+  cv::Mat fwd = cv::getRotationMatrix2D(cv::Point2f(250.3f, 310.7f), 4.0, 1.03);
+  for (unsigned seed : {1u, 2u, 3u}) {
+    auto dst = transform_points(fwd, feri::test::jitter(mesh, img.size(), 8.0f, seed));
+    Warper fast(2), reference(2, false);
+    cv::Mat a, b;
+    fast.warp(img, mesh.pts, dst, mesh.tris, a);
+    reference.warp(img, mesh.pts, dst, mesh.tris, b);
+    EXPECT_GT(fast.last_stats().pixels_warped, int64_t(img.total() / 2));
+    EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0) << seed;
+  }
+}
+
 TEST(Warp, BadInputThrows) {
   cv::Mat img(10, 10, CV_8UC3, cv::Scalar::all(0)), out;
   std::vector<cv::Point2f> p = {{0, 0}, {9, 0}, {0, 9}}, q = {{0, 0}, {9, 0}};
