@@ -21,6 +21,7 @@ extern "C" {
 #include <numeric>
 #include <vector>
 
+#include "render/frame_pipe.h"
 #include "render/image_sequence.h"
 #include "render/libav.h"
 
@@ -231,37 +232,20 @@ class AvWriter final : public VideoWriter {
 
   cv::Size coded_size() const override { return coded_; }
 
+  // Frames are encoded on a thread of their own (pipe_), one behind the caller, so that
+  // the caller renders the next frame meanwhile; an encoding error is thrown by a later
+  // write() or by finish().
   void write(const cv::Mat& bgr) override {
     check_frame(bgr);
     if (finished_) fail(path_, "write after finish");
-    check(av_frame_make_writable(frame_.get()), path_, "out of memory");
-    if (codec_ == Codec::Ffv1) {
-      for (int y = 0; y < size_.height; ++y) {
-        const uchar* s = bgr.ptr(y);
-        uint8_t* d = frame_->data[0] + size_t(y) * size_t(frame_->linesize[0]);
-        for (int x = 0; x < size_.width; ++x, s += 3, d += 4) d[0] = s[0], d[1] = s[1], d[2] = s[2], d[3] = 0;
-      }
-    } else {
-      const cv::Mat* src = &bgr;
-      if (coded_ != size_) {
-        cv::copyMakeBorder(bgr, padded_, 0, coded_.height - size_.height, 0, coded_.width - size_.width,
-                           cv::BORDER_REPLICATE);
-        src = &padded_;
-      }
-      const uint8_t* planes[1] = {src->data};
-      const int strides[1] = {int(src->step[0])};
-      sws_scale(sws_, planes, strides, 0, coded_.height, frame_->data, frame_->linesize);
-    }
-    frame_->pts = frames_;
-    check(avcodec_send_frame(enc_, frame_.get()), path_, "cannot encode frame " + std::to_string(frames_));
+    pipe_->submit(bgr);
     ++frames_;
-    drain();
-    if (audio_) audio_->pump(double(frames_) * rate_.den / rate_.num);
   }
 
   void finish() override {
     if (finished_) return;
     try {
+      pipe_->close();
       check(avcodec_send_frame(enc_, nullptr), path_, "cannot flush the video encoder");
       drain();
       if (audio_) {
@@ -285,6 +269,33 @@ class AvWriter final : public VideoWriter {
   }
 
  private:
+  // On pipe_'s thread: frame number encoded_ to the encoder and the muxer.
+  void encode(const cv::Mat& bgr) {
+    check(av_frame_make_writable(frame_.get()), path_, "out of memory");
+    if (codec_ == Codec::Ffv1) {
+      for (int y = 0; y < size_.height; ++y) {
+        const uchar* s = bgr.ptr(y);
+        uint8_t* d = frame_->data[0] + size_t(y) * size_t(frame_->linesize[0]);
+        for (int x = 0; x < size_.width; ++x, s += 3, d += 4) d[0] = s[0], d[1] = s[1], d[2] = s[2], d[3] = 0;
+      }
+    } else {
+      const cv::Mat* src = &bgr;
+      if (coded_ != size_) {
+        cv::copyMakeBorder(bgr, padded_, 0, coded_.height - size_.height, 0, coded_.width - size_.width,
+                           cv::BORDER_REPLICATE);
+        src = &padded_;
+      }
+      const uint8_t* planes[1] = {src->data};
+      const int strides[1] = {int(src->step[0])};
+      sws_scale(sws_, planes, strides, 0, coded_.height, frame_->data, frame_->linesize);
+    }
+    frame_->pts = encoded_;
+    check(avcodec_send_frame(enc_, frame_.get()), path_, "cannot encode frame " + std::to_string(encoded_));
+    ++encoded_;
+    drain();
+    if (audio_) audio_->pump(double(encoded_) * rate_.den / rate_.num);
+  }
+
   void open(const VideoOptions& o) {
     validate_rate(path_, o.rate);
     rate_ = av_rate(o.rate);
@@ -369,6 +380,7 @@ class AvWriter final : public VideoWriter {
     check(avio_open(&fmt_->pb, path_.c_str(), AVIO_FLAG_WRITE), path_, "cannot open for writing");
     file_created_ = true;
     check(avformat_write_header(fmt_, nullptr), path_, "cannot write the header");
+    pipe_ = std::make_unique<FramePipe>([this](const cv::Mat& bgr) { encode(bgr); });
     // The muxer may change the stream time base; packets are rescaled to it.
   }
 
@@ -384,6 +396,7 @@ class AvWriter final : public VideoWriter {
   }
 
   void cleanup(bool remove_file) {
+    pipe_.reset();  // its thread uses everything below
     audio_.reset();
     if (fmt_) {
       if (fmt_->pb) avio_closep(&fmt_->pb);
@@ -412,6 +425,8 @@ class AvWriter final : public VideoWriter {
   PacketPtr pkt_;
   cv::Mat padded_;
   std::unique_ptr<AudioTrack> audio_;
+  std::unique_ptr<FramePipe> pipe_;
+  int64_t encoded_ = 0;  // frames given to the encoder (on pipe_'s thread)
   bool file_created_ = false, finished_ = false;
 };
 
