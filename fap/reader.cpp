@@ -90,6 +90,7 @@ struct Reader::Impl {
   size_t size = 0;  // bytes valid in data
   size_t pos = 0;   // start of the unread part
   const char* next_lf = nullptr;  // cached: first '\n' at or after pos (or data+size: none)
+  const char* next_cr = nullptr;  // the same for '\r' (most files have none: one search)
 
   std::string file;
   ReadOptions opt;
@@ -181,7 +182,7 @@ struct Reader::Impl {
     if (n == 0) eof = true;
     size += size_t(n);
     data = storage.data();
-    next_lf = nullptr;
+    next_lf = next_cr = nullptr;
     return n > 0;
   }
 
@@ -195,7 +196,11 @@ struct Reader::Impl {
         next_lf = f ? static_cast<const char*>(f) : end;
       }
       const char* lf = next_lf;
-      const char* cr = static_cast<const char*>(std::memchr(p, '\r', size_t(lf - p)));
+      if (!next_cr || next_cr < p) {
+        const void* f = std::memchr(p, '\r', size_t(end - p));
+        next_cr = f ? static_cast<const char*>(f) : end;
+      }
+      const char* cr = next_cr < lf ? next_cr : nullptr;
       if (cr && (cr + 1 < end || eof)) {  // CR or CRLF: need the byte after CR to know which
         b = p;
         e = cr;
@@ -328,11 +333,24 @@ struct Reader::Impl {
     if (len < 135) return false;
     uint64_t lo = 0, hi = 0;
     unsigned bad = 0;
+#if defined(__SSE2__)
+    // 16 flags per 32 bytes: xor with "0 0 0 ..." leaves only each flag's low bit.
+    const __m128i pattern = _mm_set1_epi16(' ' << 8 | '0'), low_bit = _mm_set1_epi16(1), zero = _mm_setzero_si128();
+    for (int k = 0; k < 4; ++k) {
+      const __m128i a = _mm_xor_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 32 * k)), pattern);
+      const __m128i b = _mm_xor_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 32 * k + 16)), pattern);
+      const __m128i stray = _mm_or_si128(_mm_andnot_si128(low_bit, a), _mm_andnot_si128(low_bit, b));
+      bad |= unsigned(_mm_movemask_epi8(_mm_cmpeq_epi8(stray, zero))) ^ 0xFFFFu;
+      const __m128i flags = _mm_packs_epi16(_mm_and_si128(a, low_bit), _mm_and_si128(b, low_bit));
+      lo |= uint64_t(unsigned(_mm_movemask_epi8(_mm_cmpgt_epi8(flags, zero)))) << (16 * k);
+    }
+#else
     for (int i = 0; i < 64; ++i) {
       unsigned c = unsigned(p[2 * i]) - '0';
-      bad |= (c & ~1u) | (unsigned(p[2 * i + 1]) ^ ' ') * (i < 67);
+      bad |= (c & ~1u) | (unsigned(p[2 * i + 1]) ^ ' ');
       lo |= uint64_t(c & 1) << i;
     }
+#endif
     for (int i = 64; i < 68; ++i) {
       unsigned c = unsigned(p[2 * i]) - '0';
       bad |= (c & ~1u) | (i < 67 ? (unsigned(p[2 * i + 1]) ^ ' ') : 0u);
