@@ -239,7 +239,7 @@ Frame expand_high_level(const Frame& resolved);
 
 enum class Dialect {
   Canonical,  // 2.1, LF, 68 flags, frame numbers from 0, shortest exact values
-  Xface,      // what the Xface toolkit loads: integer values, 68 flags
+  Xface,      // what the Xface toolkit loads: 68 flags, the header name as one token
   Greta,      // what GRETA loads: integer values, 69 flags (69th 0), no FAP 1/2
 };
 Dialect parse_dialect(std::string_view name);  // throws std::invalid_argument
@@ -253,9 +253,11 @@ class Writer {
   void header(const Header& h);
   void frame(const Frame& f);
   void flush();  // throws std::runtime_error on a write error
-  // Xface/GRETA lose information (decimals rounded; GRETA drops FAP 1/2): counted here.
+  // What the dialect loses, for the caller to tell the user: GRETA rounds decimals and drops
+  // FAP 1/2; Xface's header name is one token (blanks become '_', at most 254 bytes).
   int64_t rounded_values() const { return rounded_; }
   int64_t dropped_fap12() const { return dropped_; }
+  bool header_name_changed() const { return name_changed_; }
 
  private:
   void emit(std::string_view s);
@@ -264,6 +266,7 @@ class Writer {
   std::string buf_;
   int64_t next_number_ = 0;
   int64_t rounded_ = 0, dropped_ = 0;
+  bool name_changed_ = false;
 };
 
 std::string write_string(const Stream& s, Dialect dialect = Dialect::Canonical);

@@ -1,5 +1,7 @@
 // The .fap writer: canonical 2.1 and the dialects the Xface and GRETA readers load.
+#include <algorithm>
 #include <charconv>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -14,6 +16,17 @@ void put_int(std::string& b, int64_t v) {
   char t[24];
   auto [e, ec] = std::to_chars(t, t + sizeof t, v);
   b.append(t, e);
+}
+
+// Xface reads the name with `>>` into a 255-byte buffer: one token of at most 254 bytes,
+// cut before a UTF-8 continuation byte so the name stays valid text.
+std::string xface_name(const std::string& name) {
+  size_t cut = std::min<size_t>(name.size(), 254);
+  while (cut < name.size() && cut > 0 && (static_cast<unsigned char>(name[cut]) & 0xC0) == 0x80) --cut;
+  std::string n = name.substr(0, cut);
+  for (char& c : n)
+    if (std::isspace(static_cast<unsigned char>(c))) c = '_';
+  return n;
 }
 }  // namespace
 
@@ -34,7 +47,13 @@ void Writer::flush() {
 
 void Writer::header(const Header& h) {
   emit("2.1 ");
-  emit(h.name.empty() ? "untitled" : h.name);
+  std::string name = h.name.empty() ? "untitled" : h.name;
+  if (dialect_ == Dialect::Xface) {
+    std::string token = xface_name(name);
+    name_changed_ = token != name;
+    name = token;
+  }
+  emit(name);
   emit(" ");
   // Other readers take a decimal: a rate with no exact decimal (10/3) is written to 9 digits.
   std::string rate = format_rate(h.rate);
@@ -83,7 +102,7 @@ void Writer::frame(const Frame& in) {
     buf_ += ' ';
     if (v == std::trunc(v) && std::fabs(v) < 9e15) {
       put_int(buf_, int64_t(v));
-    } else if (dialect_ != Dialect::Canonical) {
+    } else if (dialect_ == Dialect::Greta) {
       ++rounded_;
       put_int(buf_, int64_t(std::llround(v)));
     } else {

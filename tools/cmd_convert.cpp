@@ -28,7 +28,7 @@ Action setup_convert(CLI::App& app) {
   auto o = std::make_shared<Opts>();
   app.add_option("input", o->in, "FAP file ('-' reads standard input)")->required();
   app.add_option("-o,--output", o->out, "Output FAP file ('-' writes standard output)")->required();
-  app.add_option("--dialect", o->dialect, "canonical (2.1), xface (integers) or greta (integers, 69 flags, no FAP 1/2)")
+  app.add_option("--dialect", o->dialect, "canonical (2.1), xface (the header name as one token) or greta (integers, 69 flags, no FAP 1/2)")
       ->check(CLI::IsMember({"canonical", "xface", "greta"}));
   app.add_option("--policy", o->policy,
                  "Fill masked-out FAPs: hold (last value), zero (as Xface/GRETA), interpolate (from the symmetric FAP); "
@@ -115,6 +115,11 @@ Action setup_convert(CLI::App& app) {
       }
     }
     w.flush();
+    if (w.header_name_changed())
+      std::fprintf(stderr, "feri: note: header name written as one token for the xface dialect (blanks became '_')\n");
+    if (dialect == fap::Dialect::Xface && h.rate.den != 1)
+      std::fprintf(stderr, "feri: warning: Xface reads the frame rate as a whole number: %g fps plays at %lld\n",
+                   h.rate.value(), static_cast<long long>(h.rate.value()));
     if (w.rounded_values())
       std::fprintf(stderr, "feri: warning: %lld decimal values rounded to integers for the %s dialect\n",
                    static_cast<long long>(w.rounded_values()), fap::dialect_name(dialect));

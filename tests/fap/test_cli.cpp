@@ -187,19 +187,23 @@ TEST(Cli, ConvertFpsNtsc) {
 TEST(Cli, ConvertDialectsAndPolicies) {
   TempDir d;
   std::string in = (d / "in.fap").string();
-  spit(in, "2.1 dec 25 2\n" + mask({1, 3, 4}) + "\n0 1 2 3 0 2.5 -1.25\n" + mask({3}) + "\n1 7\n");
+  spit(in, "2.1 dec take 12.5 2\n" + mask({1, 3, 4}) + "\n0 1 2 3 0 2.5 -1.25\n" + mask({3}) + "\n1 7\n");
   std::string x = (d / "x.fap").string(), g = (d / "g.fap").string(), z = (d / "z.fap").string();
   Result rx = run(feri() + " convert " + q(in) + " -o " + q(x) + " --dialect xface");
   ASSERT_EQ(rx.code, 0) << rx.err;
-  EXPECT_NE(rx.err.find("rounded"), std::string::npos) << rx.err;
-  EXPECT_EQ(slurp(x).find('.', 4), std::string::npos);  // no decimals after the header's "2.1"
+  EXPECT_EQ(rx.err.find("rounded"), std::string::npos) << rx.err;  // Xface reads decimals (atof)
+  EXPECT_NE(rx.err.find("note: header name written as one token"), std::string::npos) << rx.err;
+  EXPECT_NE(rx.err.find("12.5 fps plays at 12"), std::string::npos) << rx.err;
+  EXPECT_EQ(slurp(x).substr(0, 22), "2.1 dec_take 12.5 2\n" + mask({1, 3, 4}).substr(0, 2));
   auto px = parse(slurp(x), true);
-  EXPECT_EQ(px.stream.frames[0].value(3), 3);
-  EXPECT_EQ(px.stream.frames[0].value(4), -1);
+  EXPECT_EQ(px.stream.frames[0].value(3), 2.5);
+  EXPECT_EQ(px.stream.frames[0].value(4), -1.25);
   EXPECT_TRUE(px.stream.frames[0].has(1));
   Result rg = run(feri() + " convert " + q(in) + " -o " + q(g) + " --dialect greta");
   ASSERT_EQ(rg.code, 0) << rg.err;
   EXPECT_NE(rg.err.find("FAP 1/2"), std::string::npos) << rg.err;
+  EXPECT_NE(rg.err.find("2 decimal values rounded"), std::string::npos) << rg.err;
+  EXPECT_EQ(slurp(g).find('.', 18), std::string::npos);  // no decimals after the header's "2.1 dec take 12.5"
   auto pg = parse(slurp(g));
   ASSERT_EQ(pg.warnings.size(), 2u);
   EXPECT_EQ(pg.warnings[0].code, "W01");

@@ -124,36 +124,44 @@ TEST(Writer, SmallStreamRoundTripsExceptRenumbering) {
   }
 }
 
-TEST(Writer, XfaceDialectWritesIntegers) {
+TEST(Writer, XfaceDialectKeepsDecimalsAndWritesTheNameAsOneToken) {
   fap::Stream s = small_stream();
   s.frames[0].set(5, 2.5);
   s.frames[0].set(6, -0.4);
   char* mem = nullptr;
   size_t len = 0;
   std::FILE* out = open_memstream(&mem, &len);
-  int64_t rounded = 0;
   {
     fap::Writer w(out, fap::Dialect::Xface);
     w.header(s.header);
     for (const auto& f : s.frames) w.frame(f);
     w.flush();
-    rounded = w.rounded_values();
+    EXPECT_EQ(w.rounded_values(), 0);
     EXPECT_EQ(w.dropped_fap12(), 0);
+    EXPECT_TRUE(w.header_name_changed());  // "my take"
   }
   std::fclose(out);
   std::string t(mem, len);
   std::free(mem);
-  EXPECT_EQ(rounded, 3);  // -2.5, 2.5, -0.4
   EXPECT_EQ(t, fap::write_string(s, fap::Dialect::Xface));
   auto l = lines_of(t);
   ASSERT_EQ(l.size(), 5u);
-  EXPECT_EQ(l[2], "0 10 -3 3 0");  // half away from zero
-  EXPECT_EQ(t.find('.', t.find('\n')), std::string::npos);  // no decimal after the header
+  EXPECT_EQ(l[0], "2.1 my_take 29.97 2");
+  EXPECT_EQ(l[2], "0 10 -2.5 2.5 -0.4");
   auto p = parse(t, true);
   ASSERT_EQ(p.stream.frames.size(), 2u);
-  EXPECT_EQ(p.stream.frames[0].value(4), -3);
+  EXPECT_EQ(p.stream.frames[0].value(4), -2.5);
   EXPECT_EQ(p.stream.frames[1].viseme, (fap::Viseme{1, 2, 3, 1}));  // Xface keeps FAP 1/2
   EXPECT_EQ(p.stream.frames[1].expression, (fap::Expression{1, 63, 2, 0, 1, 0}));
+  std::FILE* scratch = std::tmpfile();
+  ASSERT_NE(scratch, nullptr);
+  {
+    fap::Writer same(scratch, fap::Dialect::Xface);
+    s.header.name = "one_token";
+    same.header(s.header);
+    EXPECT_FALSE(same.header_name_changed());
+  }
+  std::fclose(scratch);
 }
 
 TEST(Writer, GretaDialect69FlagsNoFap12ReadsBackWithW01) {
