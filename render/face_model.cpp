@@ -112,6 +112,7 @@ std::string face_model_to_json(const FaceModel& m, const fs::path& json_path) {
   const fs::path dir = fs::absolute(json_path, ec).parent_path();
   if (fs::path r = fs::proximate(fs::absolute(m.photo.path, ec), dir, ec); !ec && !r.empty()) rel = r;
   j["photo"] = {{"path", rel.generic_string()}, {"width", m.photo.width}, {"height", m.photo.height}, {"hash", m.photo.hash}};
+  if (m.photo.frame >= 0) j["photo"]["frame"] = m.photo.frame;
   j["face_box"] = {m.face_box.x, m.face_box.y, m.face_box.width, m.face_box.height};
   j["landmarks"] = json::array();
   for (cv::Point2f p : m.landmarks) j["landmarks"].push_back(pt(p));
@@ -157,6 +158,8 @@ FaceModel face_model_from_json(const std::string& text, const fs::path& json_pat
     m.photo.width = ph.at("width");
     m.photo.height = ph.at("height");
     m.photo.hash = ph.at("hash");
+    m.photo.frame = ph.value("frame", int64_t(-1));
+    if (ph.contains("frame") && m.photo.frame < 0) throw std::runtime_error("photo frame must be 0 or more");
     if (m.photo.width <= 0 || m.photo.height <= 0) throw std::runtime_error("photo size must be positive");
     const json& fb = j.at("face_box");
     m.face_box = {fb.at(0), fb.at(1), fb.at(2), fb.at(3)};

@@ -74,6 +74,7 @@ struct Photo {
   std::filesystem::path path;  // absolute in memory; saved relative to the JSON file
   int width = 0, height = 0;   // after EXIF orientation
   std::string hash;            // "fnv1a64:<16 hex digits>" of the file's bytes
+  int64_t frame = -1;          // the frame of a video the face was fitted on; -1: a still image
 };
 
 // What the fit measured (printed by `feri fit`, kept in the file for later inspection).

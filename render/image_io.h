@@ -13,6 +13,11 @@ struct ImageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// Whether the file is a still image: its name has a still-image extension (.jpg, .png, ...;
+// a damaged one is then refused as an image), or a still-image reader of OpenImageIO takes
+// its content. Videos are not: they go through VideoReader.
+bool is_still_image(const std::filesystem::path& path);
+
 // 8-bit BGR (CV_8UC3), upright. Transparent pixels come composited over black (OpenImageIO's
 // associated alpha) and the alpha channel is dropped; grey is replicated.
 cv::Mat read_image_bgr8(const std::filesystem::path& path);

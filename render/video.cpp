@@ -9,12 +9,15 @@ extern "C" {
 #include <libavutil/opt.h>
 #include <libswresample/swresample.h>
 #include <libswscale/swscale.h>
+#include <sys/stat.h>
+#include <unistd.h>
 }
 
 #include <OpenImageIO/imageio.h>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -25,6 +28,44 @@ extern "C" {
 
 namespace feri::render {
 namespace {
+
+// libav output through a descriptor the caller opened (an unnamed temporary file, standard
+// output): writes loop over short writes; seeking works where the descriptor can seek.
+int fd_write(void* opaque, uint8_t* buf, int size) {
+  const int fd = int(reinterpret_cast<intptr_t>(opaque));
+  for (int done = 0; done < size;) {
+    const ssize_t n = ::write(fd, buf + done, size_t(size - done));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return AVERROR(n < 0 ? errno : EIO);
+    done += int(n);
+  }
+  return size;
+}
+
+int64_t fd_seek(void* opaque, int64_t offset, int whence) {
+  const int fd = int(reinterpret_cast<intptr_t>(opaque));
+  if (whence & AVSEEK_SIZE) {
+    struct stat st {};
+    return fstat(fd, &st) == 0 ? int64_t(st.st_size) : AVERROR(errno);
+  }
+  const off_t r = lseek(fd, off_t(offset), whence & ~AVSEEK_FORCE);
+  return r < 0 ? AVERROR(errno) : int64_t(r);
+}
+
+AVIOContext* open_fd_io(int fd) {
+  constexpr int kBuffer = 1 << 16;
+  auto* buf = static_cast<unsigned char*>(av_malloc(kBuffer));
+  if (!buf) return nullptr;
+  const bool seekable = lseek(fd, 0, SEEK_CUR) >= 0;
+  AVIOContext* io = avio_alloc_context(buf, kBuffer, 1, reinterpret_cast<void*>(intptr_t(fd)), nullptr, fd_write,
+                                       seekable ? fd_seek : nullptr);
+  if (!io) {
+    av_free(buf);
+    return nullptr;
+  }
+  io->seekable = seekable ? AVIO_SEEKABLE_NORMAL : 0;
+  return io;
+}
 
 // ---------------------------------------------------------------------------------------
 // libav diagnostics: libav's own log lines are kept (the last error-level line) and added
@@ -294,14 +335,14 @@ class AudioTrack {
 };
 
 // ---------------------------------------------------------------------------------------
-// H.264 in MP4 and FFV1 in MKV.
+// H.264 in MP4, Matroska or MPEG-TS, FFV1 in Matroska, raw YUV 4:4:4 in YUV4MPEG2.
 
-enum class Codec { H264, Ffv1 };
+enum class Codec { H264, Ffv1, Raw };
 
 class AvWriter final : public VideoWriter {
  public:
-  AvWriter(const std::string& path, cv::Size size, const VideoOptions& o, Codec codec)
-      : VideoWriter(path, size), codec_(codec), warn_(o.warn ? o.warn : default_warn) {
+  AvWriter(const std::string& path, cv::Size size, const VideoOptions& o, Codec codec, const char* muxer)
+      : VideoWriter(path, size), codec_(codec), muxer_(muxer), warn_(o.warn ? o.warn : default_warn) {
     init_av();
     take_log();
     try {
@@ -360,7 +401,7 @@ class AvWriter final : public VideoWriter {
         }
       }
       check(av_write_trailer(fmt_), path_, "cannot finish the file");
-      check(avio_closep(&fmt_->pb), path_, "cannot close the file");
+      check(close_io(), path_, "cannot close the file");
       finished_ = true;
     } catch (...) {
       cleanup(true);
@@ -372,15 +413,16 @@ class AvWriter final : public VideoWriter {
   void open(const VideoOptions& o) {
     validate_rate(path_, o.rate);
     rate_ = av_rate(o.rate);
-    const char* muxer = codec_ == Codec::H264 ? "mp4" : "matroska";
+    const char* muxer = muxer_;
     check(avformat_alloc_output_context2(&fmt_, nullptr, muxer, path_.c_str()), path_, "cannot set up the muxer");
 
     const AVCodec* enc = codec_ == Codec::H264 ? avcodec_find_encoder_by_name("libx264")
-                                                : avcodec_find_encoder(AV_CODEC_ID_FFV1);
-    if (!enc) fail(path_, codec_ == Codec::H264 ? "this libav has no libx264 encoder" : "this libav has no FFV1 encoder");
+                         : codec_ == Codec::Ffv1 ? avcodec_find_encoder(AV_CODEC_ID_FFV1)
+                                                 : avcodec_find_encoder(AV_CODEC_ID_WRAPPED_AVFRAME);
+    if (!enc) fail(path_, "this libav has no " + std::string(codec_ == Codec::H264 ? "libx264" : codec_ == Codec::Ffv1 ? "FFV1" : "wrapped_avframe") + " encoder");
     enc_ = avcodec_alloc_context3(enc);
     coded_ = size_;
-    AVPixelFormat pix = AV_PIX_FMT_BGR0;
+    AVPixelFormat pix = codec_ == Codec::Raw ? AV_PIX_FMT_YUV444P : AV_PIX_FMT_BGR0;
     if (codec_ == Codec::H264) {
       pix = AV_PIX_FMT_YUV420P;
       coded_ = cv::Size(size_.width + (size_.width & 1), size_.height + (size_.height & 1));
@@ -393,7 +435,7 @@ class AvWriter final : public VideoWriter {
     enc_->framerate = rate_;
     enc_->sample_aspect_ratio = AVRational{1, 1};
     enc_->thread_count = o.threads;
-    if (codec_ == Codec::H264) {
+    if (codec_ != Codec::Ffv1) {
       enc_->colorspace = AVCOL_SPC_SMPTE170M;
       enc_->color_range = AVCOL_RANGE_MPEG;
     }
@@ -403,7 +445,7 @@ class AvWriter final : public VideoWriter {
     if (codec_ == Codec::H264) {
       av_dict_set(&opts, "preset", o.preset.c_str(), 0);
       av_dict_set(&opts, "crf", std::to_string(o.crf).c_str(), 0);
-    } else {
+    } else if (codec_ == Codec::Ffv1) {
       av_dict_set(&opts, "level", "3", 0);
       av_dict_set(&opts, "slicecrc", "1", 0);
     }
@@ -432,7 +474,7 @@ class AvWriter final : public VideoWriter {
     frame_->width = coded_.width;
     frame_->height = coded_.height;
     check(av_frame_get_buffer(frame_.get(), 0), path_, "out of memory");
-    if (codec_ == Codec::H264) {
+    if (codec_ != Codec::Ffv1) {
       sws_ = sws_getContext(coded_.width, coded_.height, AV_PIX_FMT_BGR24, coded_.width, coded_.height, pix,
                             SWS_BILINEAR | SWS_ACCURATE_RND, nullptr, nullptr, nullptr);
       if (!sws_) fail(path_, "cannot set up the colour conversion");
@@ -449,9 +491,18 @@ class AvWriter final : public VideoWriter {
       }
     }
 
-    // Everything is checked: now create the file.
-    check(avio_open(&fmt_->pb, path_.c_str(), AVIO_FLAG_WRITE), path_, "cannot open for writing");
-    file_created_ = true;
+    // Everything is checked: now create the file, or write into the caller's.
+    if (o.fd >= 0) {
+      fmt_->pb = open_fd_io(o.fd);
+      if (!fmt_->pb) fail(path_, "out of memory");
+      fmt_->flags |= AVFMT_FLAG_CUSTOM_IO;
+      fd_io_ = true;
+      if (!fmt_->pb->seekable && std::string(muxer) == "mp4")
+        fail(path_, "MP4 needs a file it can seek in, not a pipe: use --kind ffv1, h264-mkv, ts or y4m to stream");
+    } else {
+      check(avio_open(&fmt_->pb, path_.c_str(), AVIO_FLAG_WRITE), path_, "cannot open for writing");
+      file_created_ = true;
+    }
     check(avformat_write_header(fmt_, nullptr), path_, "cannot write the header");
     // The muxer may change the stream time base; packets are rescaled to it.
   }
@@ -467,10 +518,21 @@ class AvWriter final : public VideoWriter {
     }
   }
 
+  // avio_closep for our own file; for the caller's descriptor, flush and free the context
+  // (the descriptor stays open: it is the caller's).
+  int close_io() {
+    if (!fd_io_) return avio_closep(&fmt_->pb);
+    avio_flush(fmt_->pb);
+    const int err = fmt_->pb->error;
+    av_freep(&fmt_->pb->buffer);
+    avio_context_free(&fmt_->pb);
+    return err;
+  }
+
   void cleanup(bool remove_file) {
     audio_.reset();
     if (fmt_) {
-      if (fmt_->pb) avio_closep(&fmt_->pb);
+      if (fmt_->pb) close_io();
       avformat_free_context(fmt_);
       fmt_ = nullptr;
     }
@@ -485,6 +547,7 @@ class AvWriter final : public VideoWriter {
   }
 
   Codec codec_;
+  const char* muxer_;
   std::function<void(const std::string&)> warn_;
   AVRational rate_{25, 1};
   cv::Size coded_;
@@ -496,7 +559,7 @@ class AvWriter final : public VideoWriter {
   PacketPtr pkt_;
   cv::Mat padded_;
   std::unique_ptr<AudioTrack> audio_;
-  bool file_created_ = false, finished_ = false;
+  bool file_created_ = false, finished_ = false, fd_io_ = false;
 };
 
 // ---------------------------------------------------------------------------------------
@@ -507,6 +570,7 @@ class SequenceWriter final : public VideoWriter {
   SequenceWriter(const std::string& path, cv::Size size, const VideoOptions& o, bool exr)
       : VideoWriter(path, size), exr_(exr) {
     if (!o.audio.empty()) fail(path, "a frame sequence cannot carry a sound track (use .mp4 or .mkv)");
+    if (o.fd >= 0) fail(path, "a frame sequence is many files: it cannot go into one file or a pipe");
     validate_rate(path, o.rate);
     if (path.find('%') != std::string::npos) {
       pattern_ = path;
@@ -585,10 +649,20 @@ class SequenceWriter final : public VideoWriter {
 };
 
 std::unique_ptr<VideoWriter> open_h264(const std::string& p, cv::Size s, const VideoOptions& o) {
-  return std::make_unique<AvWriter>(p, s, o, Codec::H264);
+  return std::make_unique<AvWriter>(p, s, o, Codec::H264, "mp4");
 }
 std::unique_ptr<VideoWriter> open_ffv1(const std::string& p, cv::Size s, const VideoOptions& o) {
-  return std::make_unique<AvWriter>(p, s, o, Codec::Ffv1);
+  return std::make_unique<AvWriter>(p, s, o, Codec::Ffv1, "matroska");
+}
+std::unique_ptr<VideoWriter> open_h264_mkv(const std::string& p, cv::Size s, const VideoOptions& o) {
+  return std::make_unique<AvWriter>(p, s, o, Codec::H264, "matroska");
+}
+std::unique_ptr<VideoWriter> open_ts(const std::string& p, cv::Size s, const VideoOptions& o) {
+  return std::make_unique<AvWriter>(p, s, o, Codec::H264, "mpegts");
+}
+std::unique_ptr<VideoWriter> open_y4m(const std::string& p, cv::Size s, const VideoOptions& o) {
+  if (!o.audio.empty()) fail(p, "YUV4MPEG2 cannot carry a sound track (use mkv or ts)");
+  return std::make_unique<AvWriter>(p, s, o, Codec::Raw, "yuv4mpegpipe");
 }
 std::unique_ptr<VideoWriter> open_png(const std::string& p, cv::Size s, const VideoOptions& o) {
   return std::make_unique<SequenceWriter>(p, s, o, false);
@@ -599,7 +673,10 @@ std::unique_ptr<VideoWriter> open_exr(const std::string& p, cv::Size s, const Vi
 
 const VideoKind kKinds[] = {
     {"h264", ".mp4", "H.264 (libx264) in MP4, yuv420p (odd sizes padded to even)", true, open_h264},
-    {"ffv1", ".mkv", "FFV1 in Matroska, lossless bgr0", true, open_ffv1},
+    {"ffv1", ".mkv", "FFV1 in Matroska, lossless bgr0 (streams)", true, open_ffv1},
+    {"h264-mkv", ".mkv", "H.264 (libx264) in Matroska, yuv420p (streams; by --kind, .mkv alone is ffv1)", true, open_h264_mkv},
+    {"ts", ".ts", "H.264 (libx264) in MPEG-TS, yuv420p (streams)", true, open_ts},
+    {"y4m", ".y4m", "raw YUV 4:4:4 in YUV4MPEG2 (streams)", false, open_y4m},
     {"png", ".png", "numbered 8-bit RGB PNG files", false, open_png},
     {"exr", ".exr", "numbered half-float linear RGB OpenEXR files", false, open_exr},
 };
@@ -684,7 +761,9 @@ VideoReader::VideoReader(const std::string& path) : impl_(std::make_unique<Impl>
   take_log();
   Impl& m = *impl_;
   m.path = path;
-  check(avformat_open_input(&m.fmt, path.c_str(), nullptr, nullptr), path, "cannot open video");
+  // "-" is standard input, through libav's pipe protocol (read once, in order).
+  const std::string url = path == "-" ? "pipe:0" : path;
+  check(avformat_open_input(&m.fmt, url.c_str(), nullptr, nullptr), path, "cannot open video");
   check(avformat_find_stream_info(m.fmt, nullptr), path, "cannot read stream information");
   const AVCodec* codec = nullptr;
   m.stream = av_find_best_stream(m.fmt, AVMEDIA_TYPE_VIDEO, -1, -1, &codec, 0);

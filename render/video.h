@@ -6,6 +6,11 @@
 //                heights are padded to even by repeating the last column/row (the stream is
 //                then one pixel wider/taller; coded_size() says so).
 //   ffv1  .mkv   FFV1 (level 3) in Matroska, bgr0: lossless, decodes to the exact BGR frames.
+//   h264-mkv     H.264 in Matroska (by kind only: .mkv alone is ffv1).
+//   ts    .ts    H.264 in MPEG-TS.
+//   y4m   .y4m   raw YUV 4:4:4 (BT.601, limited range) in YUV4MPEG2, no sound.
+//   The Matroska, MPEG-TS and YUV4MPEG2 kinds stream: they can be written to a pipe
+//   (VideoOptions::fd on standard output); MP4 needs a file it can seek in.
 //   png   .png   numbered 8-bit RGB PNG files.
 //   exr   .exr   numbered half-float RGB OpenEXR files, linear light (sRGB decoded).
 // Frame sequences: a path with a printf-style "%d"/"%0Nd" is the pattern; otherwise
@@ -20,7 +25,7 @@
 // Nothing half-written is left behind: the file (or every frame file, written under a
 // ".part" name and renamed by finish()) is removed when the writer is destroyed without a
 // successful finish(), or when opening fails. Callers that need atomicity across signals
-// (the feri command) write to AtomicOutput::temp_path() and rename on success.
+// (the feri command) give the descriptor of their own temporary file (VideoOptions::fd).
 #pragma once
 
 #include "fap/fap.h"
@@ -52,6 +57,10 @@ struct VideoOptions {
   std::string audio;              // sound file to mux as AAC (h264 and ffv1 kinds only)
   int64_t audio_bitrate = 128000;
   int threads = 0;                // encoder threads, 0 = libav's choice
+  // Write into this open descriptor (the caller's unnamed temporary file, or standard output)
+  // instead of creating the file: messages still name the path, and nothing is removed on
+  // failure (the caller owns the file). Video kinds only, not frame sequences.
+  int fd = -1;
   // Non-fatal problems (sound length). Default: "feri: warning: ..." on stderr.
   std::function<void(const std::string&)> warn;
 };
@@ -96,7 +105,9 @@ std::unique_ptr<VideoWriter> open_video(const std::string& path, cv::Size size, 
 // A small decoder: frames to BGR, for tests, round trips and performer videos.
 class VideoReader {
  public:
-  explicit VideoReader(const std::string& path);  // throws VideoError naming the file
+  // "-" reads standard input (once: a pipe cannot be opened twice). Throws VideoError naming
+  // the file.
+  explicit VideoReader(const std::string& path);
   ~VideoReader();
   VideoReader(const VideoReader&) = delete;
   VideoReader& operator=(const VideoReader&) = delete;

@@ -1,5 +1,6 @@
 #include "tools/atomic_output.h"
 
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -67,20 +68,33 @@ AtomicOutput::AtomicOutput(std::string path) : path_(std::move(path)) {
   if (fs::is_directory(p, ec)) throw Failure(path_ + ": is a directory, expected an output file name");
   fs::path dir = p.parent_path().empty() ? fs::path(".") : p.parent_path();
   if (!fs::is_directory(dir, ec)) throw Failure(path_ + ": cannot write: folder " + dir.string() + " does not exist");
-  // Keep the extension last so writers that choose a format by name still see it.
   temp_ = (dir / ("." + p.stem().string() + ".part" + std::to_string(getpid()) + p.extension().string())).string();
-  add_pending(temp_);
-  file_ = std::fopen(temp_.c_str(), "wb");
+  // An unnamed file in the target's folder where Linux allows it (O_TMPFILE): a process that
+  // dies, even by SIGKILL, leaves nothing; commit() links it into place. Else a hidden name.
+  int fd = -1;
+#ifdef O_TMPFILE
+  fd = ::open(dir.c_str(), O_TMPFILE | O_WRONLY | O_CLOEXEC, 0666);
+#endif
+  if (fd >= 0) {
+    unnamed_ = true;
+    file_ = fdopen(fd, "wb");
+    if (!file_) ::close(fd);
+  } else {
+    add_pending(temp_);
+    file_ = std::fopen(temp_.c_str(), "wb");
+  }
   if (!file_) {
     int e = errno;
-    remove_pending(slot_of(temp_));
+    if (!unnamed_) remove_pending(slot_of(temp_));
     throw Failure(path_ + ": cannot write: " + std::strerror(e));
   }
 }
 
+int AtomicOutput::fd() const { return fileno(file_); }
+
 AtomicOutput::~AtomicOutput() {
   if (file_ && file_ != stdout) std::fclose(file_);
-  if (!committed_ && !temp_.empty()) {
+  if (!committed_ && !temp_.empty() && !unnamed_) {
     std::remove(temp_.c_str());
     remove_pending(slot_of(temp_));
   }
@@ -94,6 +108,21 @@ void AtomicOutput::commit() {
   }
   if (file_) {
     bool bad = std::fflush(file_) != 0 || std::ferror(file_);
+    if (unnamed_ && !bad) {
+      // A name for the unnamed file (through /proc, as linkat's AT_EMPTY_PATH needs a
+      // privilege), then the same rename as for a named one.
+      add_pending(temp_);
+      const std::string self = "/proc/self/fd/" + std::to_string(fileno(file_));
+      if (linkat(AT_FDCWD, self.c_str(), AT_FDCWD, temp_.c_str(), AT_SYMLINK_FOLLOW) != 0 &&
+          linkat(fileno(file_), "", AT_FDCWD, temp_.c_str(), AT_EMPTY_PATH) != 0) {
+        const int e = errno;
+        remove_pending(slot_of(temp_));
+        std::fclose(file_);
+        file_ = nullptr;
+        throw Failure(path_ + ": cannot give the finished output its name: " + std::strerror(e));
+      }
+      unnamed_ = false;
+    }
     bad |= std::fclose(file_) != 0;
     file_ = nullptr;
     if (bad) throw Failure(path_ + ": write failed: " + std::strerror(errno));

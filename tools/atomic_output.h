@@ -1,6 +1,7 @@
-// Output files that appear only when complete: written to a temporary name beside the
-// target and renamed on commit(). An error, an exception or an interrupt (SIGINT, SIGTERM)
-// leaves no file behind.
+// Output files that appear only when complete: written to an unnamed temporary file in the
+// target's folder (O_TMPFILE; a hidden ".NAME.partPID" file where the file system lacks it)
+// and given the target's name on commit(). An error, an exception, an interrupt (SIGINT,
+// SIGTERM) and, with O_TMPFILE, even SIGKILL leave no file behind.
 #pragma once
 
 #include <cstdio>
@@ -19,15 +20,15 @@ class AtomicOutput {
   AtomicOutput(const AtomicOutput&) = delete;
   AtomicOutput& operator=(const AtomicOutput&) = delete;
 
-  std::FILE* file() const { return file_; }      // open for writing (stdio)
-  const std::string& temp_path() const { return temp_; }  // for writers that open by name (libav)
+  std::FILE* file() const { return file_; }  // open for writing (stdio)
+  int fd() const;  // the same file, for writers that take a descriptor (libav: VideoOptions::fd)
   const std::string& path() const { return path_; }
   void commit();  // flush, close, rename; throws on failure
 
  private:
   std::string path_, temp_;
   std::FILE* file_ = nullptr;
-  bool committed_ = false;
+  bool committed_ = false, unnamed_ = false;
 };
 
 }  // namespace feri::tools

@@ -5,9 +5,9 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "render/fit.h"
-#include "render/image_io.h"
 #include "tools/atomic_output.h"
 #include "tools/commands.h"
+#include "tools/photo_input.h"
 
 namespace feri::tools {
 namespace fs = std::filesystem;
@@ -15,7 +15,7 @@ namespace {
 
 struct FitArgs {
   std::vector<std::string> photos;
-  std::string output, debug;
+  std::string output, debug, frame;
   int face = -1;
   bool largest = false, quiet = false;
 };
@@ -44,7 +44,9 @@ std::string output_for(const std::string& out, const fs::path& photo, bool many,
 
 Action setup_fit(CLI::App& app) {
   auto a = std::make_shared<FitArgs>();
-  app.add_option("photos", a->photos, "Photos of a frontal, neutral face (JPEG, PNG, TIFF, ...)")->required();
+  app.add_option("photos", a->photos, "Photos of a frontal, neutral face (JPEG, PNG, TIFF, ...), or videos")->required();
+  app.add_option("--frame", a->frame,
+                 "For a video: the frame (0-based) to fit, or 'auto' (default): the neutral frame the tracker chooses");
   app.add_option("-o,--output", a->output, "Face model to write (JSON); a folder (ending in /) for several photos")
       ->required();
   app.add_option("--face", a->face, "When several faces are found: fit face N (0 = largest)")->check(CLI::NonNegativeNumber);
@@ -73,27 +75,26 @@ Action setup_fit(CLI::App& app) {
     int failed = 0;
     for (const std::string& photo : a->photos) {
       try {
-        const cv::Mat bgr = render::read_image_bgr8(photo);
-        render::Photo p;
-        p.path = fs::absolute(photo, ec);
-        p.hash = render::hash_file(photo);
-        const render::FaceModel m = render::fit_face(bgr, p, detector, opt);
+        const PhotoInput in = read_photo_input(photo, a->frame, detector);
+        const cv::Mat& bgr = in.bgr;
+        const render::FaceModel m = render::fit_face(bgr, in.photo, detector, opt);
         const std::string out = output_for(a->output, photo, many, ".json");
         write_text(out, render::face_model_to_json(m, out));
         if (!a->debug.empty()) write_png(output_for(a->debug, photo, many, ".png"), render::draw_fit_overlay(bgr, m));
         const render::FitDiagnostics& f = m.fit;
         if (!a->quiet)
           std::printf(
-              "%s -> %s: RMS landmark residual %.2f px (%.2f%% of IOD %.0f px), %d Ceres iterations, cost %.4g -> "
+              "%s%s -> %s: RMS landmark residual %.2f px (%.2f%% of IOD %.0f px), %d Ceres iterations, cost %.4g -> "
               "%.4g, fit %.3f s; FAPU ES0 %.1f ENS0 %.1f MNS0 %.1f MW0 %.1f IRISD0 %.1f px\n",
-              photo.c_str(), out.c_str(), f.rms_landmark_px, 100 * f.rms_landmark_iod, f.iod_px, f.ceres_iterations,
+              photo.c_str(), in.photo.frame >= 0 ? (" frame " + std::to_string(in.photo.frame)).c_str() : "",
+              out.c_str(), f.rms_landmark_px, 100 * f.rms_landmark_iod, f.iod_px, f.ceres_iterations,
               f.initial_cost, f.final_cost, f.seconds, m.fapu.es * 1024, m.fapu.ens * 1024, m.fapu.mns * 1024,
               m.fapu.mw * 1024, m.fapu.irisd * 1024);
         for (const std::string& w : f.warnings) std::fprintf(stderr, "feri: warning: %s: %s\n", photo.c_str(), w.c_str());
       } catch (const Failure&) {
         throw;
       } catch (const std::exception& e) {
-        // ImageError, FitError and FaceModelError already name the file.
+        // ImageError, VideoError, TrackError, FitError and FaceModelError already name the file.
         std::fprintf(stderr, "feri: error: %s\n", e.what());
         ++failed;
       }

@@ -13,18 +13,18 @@
 #include "render/default_face.h"
 #include "render/deform.h"
 #include "render/fit.h"
-#include "render/image_io.h"
 #include "render/video.h"
 #include "tools/atomic_output.h"
 #include "tools/commands.h"
 #include "tools/fap_input.h"
+#include "tools/photo_input.h"
 #include "tools/progress.h"
 
 namespace feri::tools {
 namespace {
 
 struct RenderArgs {
-  std::string fap, output, policy = "hold", preset = "medium", kind, audio, size, crop, contact_sheet;
+  std::string fap, output, policy = "hold", preset = "medium", kind, audio, size, crop, contact_sheet, frame;
   std::vector<std::string> faces, photos;
   int crf = 18, contact_every = 10, threads = 0;
   bool quiet = false, progress = false;
@@ -85,7 +85,8 @@ int run_render(const RenderArgs& a) {
   }
   for (const std::string& p : a.photos) {
     try {
-      models.push_back(render::fit_photo(p, get_detector()));
+      const PhotoInput in = read_photo_input(p, a.frame, get_detector());
+      models.push_back(render::fit_face(in.bgr, in.photo, get_detector()));
     } catch (const std::exception& e) {
       throw Failure(e.what());
     }
@@ -96,7 +97,7 @@ int run_render(const RenderArgs& a) {
   for (size_t i = 0; i < models.size(); ++i) {
     Actor& ac = actors[i];
     ac.model = std::move(models[i]);
-    ac.photo = render::read_image_bgr8(ac.model.photo.path);
+    ac.photo = read_model_photo(ac.model.photo);
     if (ac.photo.cols != ac.model.photo.width || ac.photo.rows != ac.model.photo.height)
       throw Failure(ac.model.photo.path.string() + ": the photo is " + std::to_string(ac.photo.cols) + "x" +
                     std::to_string(ac.photo.rows) + " but its face model says " + std::to_string(ac.model.photo.width) +
@@ -128,17 +129,16 @@ int run_render(const RenderArgs& a) {
   vo.audio = a.audio;
   const render::VideoKind& kind = render::video_kind(a.output, a.kind);
   const bool sequence = std::string(kind.name) == "png" || std::string(kind.name) == "exr";
-  // Single files are written to a temporary name and renamed on success (frame sequences
-  // are made atomic by the writer itself, file by file).
+  // Single files go into an AtomicOutput (named on success; "-" is standard output), frame
+  // sequences are made atomic by the writer itself, file by file.
   std::unique_ptr<AtomicOutput> atomic;
-  std::string target = a.output;
   if (!sequence) {
     atomic = std::make_unique<AtomicOutput>(a.output);
-    target = atomic->temp_path();
+    vo.fd = atomic->fd();
   }
   std::unique_ptr<render::VideoWriter> writer;
   try {
-    writer = render::open_video(target, out_size, vo);
+    writer = render::open_video(a.output, out_size, vo);
   } catch (const render::VideoError& e) {
     throw Failure(e.what());
   }
@@ -227,7 +227,8 @@ Action setup_render(CLI::App& app) {
   app.add_option("-o,--output", a->output, "Output: .mp4 (H.264), .mkv (FFV1, lossless), .png or .exr (frame sequence)")
       ->required();
   app.add_option("--face", a->faces, "Face model JSON from `feri fit` (repeat for several faces side by side)");
-  app.add_option("--photo", a->photos, "A photo to fit and animate (repeatable)");
+  app.add_option("--photo", a->photos, "A photo (or a video) to fit and animate (repeatable)");
+  app.add_option("--frame", a->frame, "For a --photo that is a video: the frame (0-based) to fit, or 'auto' (default)");
   app.add_option("--policy", a->policy, "FAPs a frame does not transmit: hold (default), zero, interpolate")
       ->check(CLI::IsMember({"hold", "zero", "interpolate"}));
   app.add_option("--kind", a->kind, "Output kind when the extension does not say: h264, ffv1, png, exr");

@@ -37,7 +37,9 @@ int run_track(const TrackArgs& a) {
       throw Failure("--neutral-frame: expected a frame number (0-based) or 'auto', got '" + a.neutral + "'", 2);
     }
   }
-  if (!std::filesystem::exists(a.video)) throw Failure(a.video + ": no such file");
+  if (a.video != "-" && !std::filesystem::exists(a.video)) throw Failure(a.video + ": no such file");
+  if (a.video == "-" && !a.debug.empty())
+    throw Failure("--debug needs the video as a file: standard input can be read only once", 2);
 
   // Everything that can be refused is checked before tracking starts.
   AtomicOutput fap_out(a.output);
@@ -69,7 +71,8 @@ int run_track(const TrackArgs& a) {
     render::VideoOptions vo;
     vo.rate = rate;
     vo.preset = "veryfast";
-    overlay = render::open_video(debug_sequence ? a.debug : debug_out->temp_path(), probe.size(), vo);
+    if (debug_out) vo.fd = debug_out->fd();
+    overlay = render::open_video(a.debug, probe.size(), vo);
     opt.on_frame = [&](int64_t, const cv::Mat& bgr, const TrackedFrame& f) {
       cv::Mat canvas = bgr.clone();
       draw_overlay(canvas, f);
@@ -131,7 +134,7 @@ int run_track(const TrackArgs& a) {
 
 Action setup_track(CLI::App& app) {
   auto a = std::make_shared<TrackArgs>();
-  app.add_option("video", a->video, "Video of a real face (any file libav reads)")->required();
+  app.add_option("video", a->video, "Video of a real face (any file libav reads; '-' reads standard input)")->required();
   app.add_option("-o,--output", a->output, "FAP file to write (canonical dialect; '-' for standard output)")->required();
   app.add_option("--neutral-frame", a->neutral,
                  "Frame (0-based) that defines the FAPU and the zero of every FAP, or 'auto': among the frames with a "

@@ -1,0 +1,139 @@
+// The outputs of the feri command: errors name the user's path, a killed render leaves
+// nothing behind, and video streams through pipes.
+#include <gtest/gtest.h>
+
+#include <signal.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int status;
+  std::string out;
+};
+
+Result sh(const std::string& cmd) {
+  Result r{-1, ""};
+  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
+  char buf[4096];
+  while (size_t n = fread(buf, 1, sizeof buf, p)) r.out.append(buf, n);
+  r.status = pclose(p);
+  return r;
+}
+
+bool ok(const Result& r) { return WIFEXITED(r.status) && WEXITSTATUS(r.status) == 0; }
+
+std::string q(const fs::path& p) {
+  std::string s(1, '\'');
+  s += p.string();
+  s += '\'';
+  return s;
+}
+
+struct Scratch {
+  fs::path dir = fs::temp_directory_path() / ("feri-outputs-" + std::to_string(getpid()));
+  Scratch() { fs::create_directories(dir); }
+  ~Scratch() {
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+  }
+};
+
+// A FAP file of `frames` frames opening the jaw and back.
+fs::path write_fap(const fs::path& p, int frames) {
+  std::ofstream o(p);
+  o << "2.1 jaw 25 " << frames << "\n";
+  std::string mask;
+  for (int i = 1; i <= 68; ++i) mask += std::string(i > 1 ? " " : "") + (i == 3 ? "1" : "0");
+  for (int k = 0; k < frames; ++k) o << mask << "\n" << k << " " << (k % 20) * 20 << "\n";
+  return p;
+}
+
+}  // namespace
+
+TEST(Outputs, AnErrorNamesTheOutputNotItsTemporaryFile) {
+  Scratch s;
+  const fs::path out = s.dir / "o9.mp4";
+  const Result r = sh(std::string(FERI_BIN) + " render -q " + q(write_fap(s.dir / "a.fap", 2)) + " -o " + q(out) +
+                   " --audio " + q(s.dir / "no-such-sound.wav"));
+  EXPECT_FALSE(ok(r)) << r.out;
+  EXPECT_NE(r.out.find(out.string() + ": sound track"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find(".part"), std::string::npos) << r.out;
+  for (const auto& e : fs::directory_iterator(s.dir)) EXPECT_EQ(e.path().filename(), "a.fap") << "left behind: " << e.path();
+}
+
+TEST(Outputs, ARenderKilledWithSigkillLeavesNoFile) {
+  Scratch s;
+  const fs::path fap = write_fap(s.dir / "long.fap", 3000), outdir = s.dir / "out";
+  fs::create_directories(outdir);
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    const std::string out = (outdir / "killed.mkv").string();
+    freopen("/dev/null", "w", stderr);
+    execl(FERI_BIN, FERI_BIN, "render", "-q", fap.c_str(), "-o", out.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  // Wait until the render writes frames into its temporary file (an open descriptor on a
+  // file in outdir), then kill it.
+  bool writing = false;
+  for (int i = 0; i < 1200 && !writing; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator("/proc/" + std::to_string(pid) + "/fd", ec)) {
+      const std::string target = fs::read_symlink(e.path(), ec).string();
+      struct stat st {};
+      if (target.rfind(outdir.string(), 0) == 0 && stat(e.path().c_str(), &st) == 0 && st.st_size > 0) writing = true;
+    }
+    int status = 0;
+    if (waitpid(pid, &status, WNOHANG) == pid) FAIL() << "the render ended before it was killed (status " << status << ")";
+  }
+  kill(pid, SIGKILL);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(writing) << "the render never wrote into " << outdir;
+  ASSERT_TRUE(WIFSIGNALED(status));
+  for (const auto& e : fs::directory_iterator(outdir)) ADD_FAILURE() << "left behind: " << e.path();
+}
+
+TEST(Outputs, VideoStreamsThroughAPipeIntoFfprobe) {
+  if (!ok(sh("command -v ffprobe"))) GTEST_SKIP() << "ffprobe is absent (Debian's ffmpeg package; scripts/setup installs it)";
+  Scratch s;
+  const fs::path fap = write_fap(s.dir / "six.fap", 6);
+  for (const char* kind : {"ffv1", "h264-mkv", "ts", "y4m"}) {
+    SCOPED_TRACE(kind);
+    const Result r = sh(std::string(FERI_BIN) + " render -q - -o - --kind " + kind + " < " + q(fap) +
+                     " | ffprobe -v error -count_frames -select_streams v:0 -show_entries stream=nb_read_frames -of csv=p=0 -");
+    ASSERT_TRUE(ok(r)) << r.out;
+    EXPECT_EQ(r.out.substr(0, r.out.find('\n')), "6") << r.out;  // MPEG-TS lists the stream twice (program and stream)
+  }
+  // MP4 cannot stream: refused on a pipe, saying what does, before writing anything.
+  const Result mp4 = sh(std::string(FERI_BIN) + " render -q " + q(fap) + " -o - --kind h264 2>&1 | cat");
+  EXPECT_EQ(mp4.out.rfind("feri: error: -: MP4 needs a file it can seek in", 0), 0u) << mp4.out;
+  EXPECT_NE(mp4.out.find("use --kind ffv1, h264-mkv, ts or y4m to stream"), std::string::npos) << mp4.out;
+}
+
+TEST(Outputs, TrackReadsVideoFromStandardInput) {
+  Scratch s;
+  const fs::path fap = write_fap(s.dir / "ten.fap", 10), out = s.dir / "tracked.fap";
+  const Result r = sh(std::string(FERI_BIN) + " render -q " + q(fap) + " -o - --kind ffv1 | " + FERI_BIN + " track -q - -o " + q(out));
+  ASSERT_TRUE(ok(r)) << r.out;
+  std::ifstream in(out);
+  std::string version, name, rate;
+  int declared = -1;
+  in >> version >> name >> rate >> declared;
+  EXPECT_EQ(rate, "25");
+  EXPECT_EQ(declared, 10);
+}

@@ -1,0 +1,60 @@
+#include "tools/photo_input.h"
+
+#include <filesystem>
+
+#include "feri/track.h"
+#include "render/image_io.h"
+#include "render/video.h"
+#include "tools/commands.h"
+
+namespace feri::tools {
+namespace fs = std::filesystem;
+namespace {
+
+int64_t parse_frame(const std::string& path, const std::string& frame) {
+  try {
+    size_t used = 0;
+    const int64_t n = std::stoll(frame, &used);
+    if (used == frame.size() && n >= 0) return n;
+  } catch (const std::exception&) {
+  }
+  throw Failure(path + ": --frame: expected a frame number (0-based) or 'auto', got '" + frame + "'", 2);
+}
+
+cv::Mat video_frame(const std::string& path, int64_t n) {
+  render::VideoReader reader(path);
+  cv::Mat bgr;
+  for (int64_t i = 0; i <= n; ++i)
+    if (!reader.read(bgr))
+      throw render::VideoError(path + ": frame " + std::to_string(n) + " is past the end of the video (" +
+                               std::to_string(i) + " frames)");
+  return bgr;
+}
+
+}  // namespace
+
+PhotoInput read_photo_input(const std::string& path, const std::string& frame, const render::LandmarkDetector& detector) {
+  PhotoInput in;
+  std::error_code ec;
+  in.photo.path = fs::absolute(path, ec);
+  if (ec) in.photo.path = path;
+  const bool by_number = !frame.empty() && frame != "auto";
+  if (!fs::is_regular_file(path, ec) || render::is_still_image(path)) {
+    in.bgr = render::read_image_bgr8(path);  // also the error for a missing file or a folder
+  } else {
+    // Not a still image: a video, or a file that neither reader takes (VideoReader says why).
+    int64_t n = by_number ? parse_frame(path, frame) : -1;
+    if (n < 0) n = choose_neutral_frame(track_video(path, detector));
+    in.bgr = video_frame(path, n);
+    in.photo.frame = n;
+  }
+  in.photo.hash = render::hash_file(path);
+  return in;
+}
+
+cv::Mat read_model_photo(const render::Photo& photo) {
+  if (photo.frame < 0) return render::read_image_bgr8(photo.path);
+  return video_frame(photo.path.string(), photo.frame);
+}
+
+}  // namespace feri::tools
