@@ -64,15 +64,19 @@ TEST(Rate, FormatRateRoundTrips) {
 // Found by fuzz_fap_reader (tests/fuzz/crashes): what parse_rate accepts, format_rate must
 // write back exactly, or the canonical writer changes the stream's rate.
 TEST(Rate, EveryAcceptedRateRoundTrips) {
+  int accepted = 0;
   for (const char* s : {"2.5255211324", "123456789.5", "1.000000001", "999999999", "29.9700", "23.9760"}) {
     fap::Rational r;
     try {
       r = fap::parse_rate(s);
-    } catch (const std::invalid_argument&) {
-      continue;  // refusing is fine too
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(s), std::string::npos) << e.what();  // refusing is fine, saying what
+      continue;
     }
+    ++accepted;
     EXPECT_EQ(fap::parse_rate(fap::format_rate(r)), r) << s << " -> " << fap::format_rate(r);
   }
+  EXPECT_GE(accepted, 5);  // all but the ten-decimal one fit the exact computation
 }
 
 // Ten integer digits and ten decimals overflow int64 in the exact computation: refuse or
@@ -81,6 +85,7 @@ TEST(Rate, ManyDigitsDoNotOverflow) {
   try {
     fap::Rational r = fap::parse_rate("9999999999.9999999999");
     EXPECT_NEAR(r.value(), 1e10, 1.0) << r.num << "/" << r.den;
-  } catch (const std::invalid_argument&) {
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("9999999999.9999999999"), std::string::npos) << e.what();
   }
 }

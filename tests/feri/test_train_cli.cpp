@@ -168,8 +168,7 @@ TEST_F(TrainCli, DefaultModelIsTrainedOnFirstUseAndCached) {
 #if defined(__SANITIZE_ADDRESS__)
   // A quality figure, not a memory check (eval runs under the sanitizers in the CLI test
   // above): here it would take the test past ctest's 10 minutes.
-  std::printf("the held-out realism check is skipped in the sanitizer build\n");
-  return;
+  GTEST_SKIP() << "the checks above ran; the held-out realism check is skipped in the sanitizer build";
 #endif
   ASSERT_EQ(feri("eval " + q(video_) + " --model " + q(cached) + " --frames 950:2000 --every 25 -q"), 0) << err();
   EXPECT_NE(out().find("wrinkle-region SSIM rises with wrinkles"), std::string::npos) << out();

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <memory>
 #include <opencv2/imgproc.hpp>
 #include <optional>
@@ -243,7 +244,12 @@ TEST_F(WrinkleLayerTest, MatchesTheReferenceImplementation) {
 // The default model (franck.mp4), when the setup step has cached it.
 TEST_F(WrinkleLayerTest, MatchesTheReferenceWithTheDefaultModel) {
   const auto path = default_wrinkle_model_path();
-  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not cached (`feri render --feri default` trains it)";
+  if (!std::filesystem::exists(path)) {
+    // .ci/run trains it before the tests: in CI its absence is a failure, not a skip.
+    const char* ci = std::getenv("CI");
+    if (ci && std::string(ci) == "true") FAIL() << path << " is not cached: .ci/run should have trained it";
+    GTEST_SKIP() << path << " not cached (`feri render --feri default` trains it)";
+  }
   auto m = std::make_shared<const WrinkleModel>(load_model(path));
   const Diff d = compare(m, {});
   std::printf("layer vs reference (default model): %ld of %ld values differ, max %d\n", d.off, d.pixels, d.max);
@@ -376,6 +382,7 @@ TEST_F(WrinkleLayerTest, PhotoPathRendersWhatTheFramePathRenders) {
 // baseline loops' arithmetic, but R = mean + basis * c is summed in another order than Eigen's: a pixel may
 // round the other way, never by more than one grey level.
 TEST_F(WrinkleLayerTest, Avx2AndBaselinePhotoPathsAgree) {
+  if (!__builtin_cpu_supports("avx2")) GTEST_SKIP() << "this CPU has no AVX2: there is no AVX2 path to compare";
   auto m = std::make_shared<const WrinkleModel>(synthetic_model(*s_->extractor, s_->face, 6, 7));
   WrinkleOptions base, split;
   base.avx2 = false;

@@ -177,12 +177,8 @@ TEST(LandmarkMap, EveryRowIsAKnownFeaturePointWithValidLandmarks) {
 }
 
 TEST(LandmarkMap, AgreesWithTheFaceMeshTemplate) {
-  const feri::render::MeshTemplate* t = nullptr;
-  try {
-    t = &feri::render::mesh_template();
-  } catch (const std::exception& e) {
-    GTEST_SKIP() << "mesh template not loadable: " << e.what();
-  }
+  // The template is spec data of the repository: failing to load it is a failure.
+  const feri::render::MeshTemplate* t = &feri::render::mesh_template();
   int compared = 0;
   for (const auto& p : feri::landmark_feature_points()) {
     for (const auto& v : t->vertices) {
@@ -843,8 +839,11 @@ void expect_recovered(const fap::Stream& s, const fap::Stream& back, std::span<c
 }
 
 bool closed_loop_available(std::string& why) {
+  // A renderer that does not start is a failure of the loop, never a reason to skip it
+  // (the skip that follows a failure reports the test as failed).
   if (run("render --help").status != 0) {
-    why = "`feri render` is not available yet (helper B's renderer): the closed loop cannot run";
+    ADD_FAILURE() << "`feri render --help` failed: the closed loop cannot run";
+    why = "`feri render --help` failed";
     return false;
   }
   if (!feri::data::find(Item::DlibLandmarks)) {
