@@ -32,11 +32,22 @@ const Where& where(Item i) {
   return kTable[int(i)];
 }
 
+// <prefix>/share/feri of an installed program, found from the running executable; empty in
+// a build tree.
+fs::path installed_share() {
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (ec) return {};
+  const fs::path share = exe.parent_path().parent_path() / "share" / "feri";
+  return fs::is_directory(share / "spec", ec) ? share : fs::path();
+}
+
 std::vector<fs::path> cache_candidates() {
   std::vector<fs::path> c;
   if (const char* e = std::getenv("FERI_CACHE"); e && *e) c.emplace_back(e);
 #ifdef FERI_SOURCE_DIR
-  c.emplace_back(fs::path(FERI_SOURCE_DIR) / ".cache");
+  // The checkout's .cache serves programs run from its build tree, not installed ones.
+  if (installed_share().empty()) c.emplace_back(fs::path(FERI_SOURCE_DIR) / ".cache");
 #endif
   if (const char* h = std::getenv("HOME"); h && *h) c.emplace_back(fs::path(h) / ".cache" / "feri");
   return c;
@@ -69,5 +80,15 @@ fs::path require(Item item) {
 }
 
 const char* describe(Item item) { return where(item).file; }
+
+fs::path spec_file(const std::string& name) {
+  if (const char* e = std::getenv("FERI_SPEC_DIR"); e && *e) return fs::path(e) / name;
+  if (const fs::path share = installed_share(); !share.empty()) return share / "spec" / name;
+#ifdef FERI_SOURCE_DIR
+  return fs::path(FERI_SOURCE_DIR) / "spec" / name;
+#else
+  return fs::path("spec") / name;
+#endif
+}
 
 }  // namespace feri::data

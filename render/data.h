@@ -22,6 +22,11 @@ enum class Item {
 // The cache folder feri writes into (fitted default face, default model); created on demand.
 std::filesystem::path cache_dir();
 
+// The spec/ data the programs read at run time (face-mesh-template.json): $FERI_SPEC_DIR,
+// else share/feri/spec beside an installed program (<prefix>/bin/../share/feri/spec), else
+// the source tree the build came from.
+std::filesystem::path spec_file(const std::string& name);
+
 std::optional<std::filesystem::path> find(Item item);
 // Like find(), but throws std::runtime_error saying which package or setup step provides it.
 std::filesystem::path require(Item item);

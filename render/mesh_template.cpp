@@ -7,18 +7,13 @@
 #include <set>
 #include <sstream>
 
+#include "render/data.h"
+
 namespace feri::render {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-fs::path mesh_template_path() {
-  if (const char* e = std::getenv("FERI_SPEC_DIR"); e && *e) return fs::path(e) / "face-mesh-template.json";
-#ifdef FERI_SOURCE_DIR
-  return fs::path(FERI_SOURCE_DIR) / "spec" / "face-mesh-template.json";
-#else
-  return "spec/face-mesh-template.json";
-#endif
-}
+fs::path mesh_template_path() { return data::spec_file("face-mesh-template.json"); }
 
 MeshTemplate load_mesh_template(const fs::path& path) {
   std::ifstream in(path);
