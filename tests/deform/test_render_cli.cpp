@@ -177,9 +177,15 @@ TEST_F(RenderCli, KillDuringRenderingLeavesNoOutput) {
     execl(FERI_BIN, FERI_BIN, "render", in.c_str(), "-o", out.c_str(), "-q", static_cast<char*>(nullptr));
     _exit(127);
   }
-  // Wait until the temporary file exists (rendering has started), then interrupt.
-  for (int i = 0; i < 200 && leftovers().empty(); ++i) usleep(50000);
-  ASSERT_FALSE(leftovers().empty()) << "rendering never started";
+  // Wait until the render has its (unnamed) output file open in the folder, then interrupt.
+  auto writing = [&] {
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator("/proc/" + std::to_string(pid) + "/fd", ec))
+      if (fs::read_symlink(e.path(), ec).string().rfind(dir_.string(), 0) == 0) return true;
+    return false;
+  };
+  for (int i = 0; i < 400 && !writing(); ++i) usleep(50000);
+  ASSERT_TRUE(writing()) << "rendering never started";
   usleep(300000);
   kill(pid, SIGTERM);
   int status = 0;
