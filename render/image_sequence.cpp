@@ -22,6 +22,7 @@ class SequenceWriter final : public VideoWriter {
   SequenceWriter(const std::string& path, cv::Size size, const VideoOptions& o, bool exr)
       : VideoWriter(path, size), exr_(exr) {
     if (!o.audio.empty()) fail(path, "a frame sequence cannot carry a sound track (use .mp4 or .mkv)");
+    if (o.fd >= 0) fail(path, "a frame sequence is many files: it cannot go into one file or a pipe");
     validate_rate(path, o.rate);
     if (path.find('%') != std::string::npos) {
       pattern_ = path;

@@ -68,7 +68,9 @@ VideoReader::VideoReader(const std::string& path) : impl_(std::make_unique<Impl>
   take_log();
   Impl& m = *impl_;
   m.path = path;
-  check(avformat_open_input(&m.fmt, path.c_str(), nullptr, nullptr), path, "cannot open video");
+  // "-" is standard input, through libav's pipe protocol (read once, in order).
+  const std::string url = path == "-" ? "pipe:0" : path;
+  check(avformat_open_input(&m.fmt, url.c_str(), nullptr, nullptr), path, "cannot open video");
   check(avformat_find_stream_info(m.fmt, nullptr), path, "cannot read stream information");
   const AVCodec* codec = nullptr;
   m.stream = av_find_best_stream(m.fmt, AVMEDIA_TYPE_VIDEO, -1, -1, &codec, 0);

@@ -29,7 +29,7 @@ Action setup_convert(CLI::App& app) {
   auto o = std::make_shared<Opts>();
   app.add_option("input", o->in, "FAP file ('-' reads standard input)")->required();
   app.add_option("-o,--output", o->out, "Output FAP file ('-' writes standard output); a name ending in .fba writes the FBA bitstream")->required();
-  app.add_option("--dialect", o->dialect, "canonical (2.1), xface (integers) or greta (integers, 69 flags, no FAP 1/2)")
+  app.add_option("--dialect", o->dialect, "canonical (2.1), xface (the header name as one token) or greta (integers, 69 flags, no FAP 1/2)")
       ->check(CLI::IsMember({"canonical", "xface", "greta"}));
   app.add_option("--policy", o->policy,
                  "Fill masked-out FAPs: hold (last value), zero (as Xface/GRETA), interpolate (from the symmetric FAP); "
@@ -131,6 +131,11 @@ Action setup_convert(CLI::App& app) {
                      fap::format_rate(h.rate).c_str());
     }
     const fap::Writer* a = w.ascii();
+    if (a && a->header_name_changed())
+      std::fprintf(stderr, "feri: note: header name written as one token for the xface dialect (blanks became '_')\n");
+    if (a && dialect == fap::Dialect::Xface && h.rate.den != 1)
+      std::fprintf(stderr, "feri: warning: Xface reads the frame rate as a whole number: %g fps plays at %lld\n",
+                   h.rate.value(), static_cast<long long>(h.rate.value()));
     if (a && a->rounded_values())
       std::fprintf(stderr, "feri: warning: %lld decimal values rounded to integers for the %s dialect\n",
                    static_cast<long long>(a->rounded_values()), fap::dialect_name(dialect));
