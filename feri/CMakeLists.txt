@@ -1,6 +1,8 @@
-# The wrinkle model (FERI) and tracking: performer video tracking, edge curves, masks,
-# ratio images, PCA, SVR. One source file per algorithm; every *.cpp here is the library.
-file(GLOB feri_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+# feri/track: video -> FAPs (landmark map, edge curves, head pose, tracker, smoothing,
+# neutral frame, FAP encoding, output files); feri/wrinkle: the wrinkle model (masks, ratio
+# images, PCA, SVR, the model and its file, training, evaluation). One source file per
+# stage; every *.cpp below this folder is the library.
+file(GLOB_RECURSE feri_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 if(feri_sources)
   # spec/landmark-feature-points.tsv -> C++ rows (the tracker's landmark map; one source of truth).
   set(feri_gen ${CMAKE_CURRENT_BINARY_DIR}/generated)
@@ -11,7 +13,7 @@ if(feri_sources)
   add_library(feri_model STATIC ${feri_sources} ${feri_gen}/landmark_feature_points.inc)
   target_include_directories(feri_model PUBLIC ${PROJECT_SOURCE_DIR} PRIVATE ${feri_gen})
   target_link_libraries(feri_model PUBLIC feri_render fap PRIVATE feri_warnings)
-  # The SVR of the wrinkle model (feri/svr.cpp): OpenCV ml.
+  # The SVR of the wrinkle model (feri/wrinkle/svr.cpp): OpenCV ml.
   find_package(OpenCV REQUIRED COMPONENTS ml)
   target_link_libraries(feri_model PUBLIC opencv_ml)
 else()

@@ -8,7 +8,7 @@
 #include <opencv2/imgproc.hpp>
 #include <optional>
 
-#include "feri/wrinkle_layer.h"
+#include "feri/wrinkle/wrinkle_layer.h"
 #include "render/composite.h"
 #include "render/default_face.h"
 #include "render/deform.h"

@@ -5,7 +5,8 @@
 #include <memory>
 #include <optional>
 
-#include "feri/wrinkle_model.h"
+#include "feri/wrinkle/model_file.h"
+#include "feri/wrinkle/train_video.h"
 #include "tools/atomic_output.h"
 #include "tools/commands.h"
 #include "tools/progress.h"

@@ -16,8 +16,10 @@
 #include <memory>
 #include <optional>
 
-#include "feri/wrinkle_layer.h"
-#include "feri/wrinkle_model.h"
+#include "feri/wrinkle/wrinkle_layer.h"
+#include "feri/wrinkle/model_file.h"
+#include "feri/wrinkle/train_video.h"
+#include "feri/wrinkle/wrinkle_model.h"
 #include "render/composite.h"
 #include "render/data.h"
 #include "render/default_face.h"

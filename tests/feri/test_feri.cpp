@@ -10,13 +10,16 @@
 #include <opencv2/imgcodecs.hpp>
 #include <random>
 
-#include "feri/masks.h"
-#include "feri/pca.h"
-#include "feri/polar_spline.h"
-#include "feri/ratio_image.h"
-#include "feri/svr.h"
-#include "feri/wrinkle_layer.h"
-#include "feri/wrinkle_model.h"
+#include "feri/wrinkle/masks.h"
+#include "feri/wrinkle/pca.h"
+#include "feri/wrinkle/polar_spline.h"
+#include "feri/wrinkle/ratio_image.h"
+#include "feri/wrinkle/svr.h"
+#include "feri/wrinkle/wrinkle_layer.h"
+#include "feri/wrinkle/evaluate.h"
+#include "feri/wrinkle/model_file.h"
+#include "feri/wrinkle/trainer.h"
+#include "feri/wrinkle/wrinkle_model.h"
 #include "render/composite.h"
 #include "render/data.h"
 #include "render/default_face.h"

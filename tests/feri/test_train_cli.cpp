@@ -10,7 +10,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "feri/wrinkle_model.h"
+#include "feri/wrinkle/model_file.h"
 #include "render/data.h"
 #include "render/video.h"
 

@@ -11,11 +11,13 @@
 #include <optional>
 #include <random>
 
-#include "feri/masks.h"
-#include "feri/ratio_image.h"
-#include "feri/svr.h"
-#include "feri/wrinkle_layer.h"
-#include "feri/wrinkle_model.h"
+#include "feri/wrinkle/masks.h"
+#include "feri/wrinkle/ratio_image.h"
+#include "feri/wrinkle/svr.h"
+#include "feri/wrinkle/wrinkle_layer.h"
+#include "feri/wrinkle/model_file.h"
+#include "feri/wrinkle/train_video.h"
+#include "feri/wrinkle/wrinkle_model.h"
 #include "render/composite.h"
 #include "render/data.h"
 #include "render/default_face.h"

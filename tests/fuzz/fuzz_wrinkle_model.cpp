@@ -1,4 +1,4 @@
-// libFuzzer target for the wrinkle model reader (feri/wrinkle_model.h: parse_model): any
+// libFuzzer target for the wrinkle model reader (feri/wrinkle/model_file.h: parse_model): any
 // input must either parse or raise ModelError; what parses must serialise and parse back
 // to the same bytes. Each input is tried a second time with its last 8 bytes replaced by
 // the checksum of the rest, so that the mutations reach the header and the data instead of
@@ -9,7 +9,7 @@
 #include <cstring>
 #include <string>
 
-#include "feri/wrinkle_model.h"
+#include "feri/wrinkle/model_file.h"
 
 namespace {
 

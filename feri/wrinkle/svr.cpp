@@ -1,4 +1,4 @@
-#include "feri/svr.h"
+#include "feri/wrinkle/svr.h"
 
 #include <algorithm>
 #include <atomic>

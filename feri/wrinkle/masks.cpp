@@ -1,4 +1,4 @@
-#include "feri/masks.h"
+#include "feri/wrinkle/masks.h"
 
 #include <opencv2/imgproc.hpp>
 

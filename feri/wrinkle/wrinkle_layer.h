@@ -12,13 +12,16 @@
 // tolerance between the two.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <opencv2/core.hpp>
+#include <string>
 #include <vector>
 
-#include "feri/wrinkle_model.h"
+#include "feri/wrinkle/wrinkle_model.h"
 #include "render/composite.h"
 #include "render/face_model.h"
+#include "render/landmarks.h"
 
 namespace feri {
 

@@ -1,5 +1,7 @@
-#include "feri/wrinkle_layer.h"
+#include "feri/wrinkle/wrinkle_layer.h"
 
+#include "feri/wrinkle/model_file.h"
+#include "feri/wrinkle/train_video.h"
 #include "render/task_pool.h"
 
 #include <algorithm>

@@ -1,4 +1,4 @@
-#include "feri/ratio_image.h"
+#include "feri/wrinkle/ratio_image.h"
 
 #include <algorithm>
 #include <opencv2/imgproc.hpp>

@@ -37,8 +37,8 @@
 #include <span>
 #include <vector>
 
-#include "feri/masks.h"
-#include "feri/mesh_map.h"
+#include "feri/wrinkle/masks.h"
+#include "feri/wrinkle/mesh_map.h"
 #include "render/warp.h"
 
 namespace feri {

@@ -1,4 +1,4 @@
-#include "feri/polar_spline.h"
+#include "feri/wrinkle/polar_spline.h"
 
 #include <Eigen/Dense>
 #include <algorithm>

@@ -1,6 +1,6 @@
 // The FERI masks from the seven edge curves: F inside the face outline, S the union of the
 // six feature regions (brows, eyes, nose, mouth), W = F - S the wrinkle region. Each curve
-// is first represented by its polar spline (feri/polar_spline.h), then filled.
+// is first represented by its polar spline (feri/wrinkle/polar_spline.h), then filled.
 #pragma once
 
 #include <array>
@@ -8,7 +8,7 @@
 #include <span>
 #include <vector>
 
-#include "feri/polar_spline.h"
+#include "feri/wrinkle/polar_spline.h"
 #include "render/face_model.h"
 
 namespace feri {

@@ -1,4 +1,4 @@
-#include "feri/pca.h"
+#include "feri/wrinkle/pca.h"
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>

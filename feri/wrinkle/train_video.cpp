@@ -1,0 +1,176 @@
+#include "feri/wrinkle/train_video.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <optional>
+
+#include "feri/track.h"
+#include "feri/wrinkle/model_file.h"
+#include "render/data.h"
+#include "render/deform.h"
+#include "render/fit.h"
+#include "render/video.h"
+
+namespace feri {
+namespace {
+
+std::vector<cv::Point2f> vertices_of(const render::Mesh& m) {
+  std::vector<cv::Point2f> v;
+  for (const auto& mv : m.vertices) v.push_back(mv.p);
+  return v;
+}
+
+// The frame of a FAP file nearest the neutral face: the least sum of |value| over its
+// transmitted FAPs (the earliest on a tie). A tracked file's neutral frame is all zeros.
+int64_t zero_frame(const std::vector<fap::Frame>& faps) {
+  int64_t best = 0;
+  double best_sum = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < faps.size(); ++i) {
+    if (faps[i].mask.none()) continue;
+    double sum = 0;
+    for (int k = 1; k <= fap::kNumFaps; ++k)
+      if (faps[i].has(k)) sum += std::abs(double(faps[i].value(k)));
+    if (sum < best_sum) best_sum = sum, best = int64_t(i);
+  }
+  return best;
+}
+
+}  // namespace
+
+VideoTrainResult train_from_video(const std::string& video, const render::LandmarkDetector& detector,
+                                  const VideoTrainOptions& o) {
+  using clock = std::chrono::steady_clock;
+  VideoTrainResult res;
+  std::vector<fap::Frame> faps;  // by frame index from 0
+  std::optional<Track> track;
+  std::optional<Encoded> enc;
+  int64_t neutral = o.neutral;
+  const int64_t want_end = o.end;
+  if (o.fap_file.empty()) {
+    const auto t0 = clock::now();
+    TrackOptions to;
+    to.max_frames = want_end < 0 ? -1 : want_end;
+    if (o.progress) to.progress = [&](int64_t d, int64_t t) { o.progress("track", d, t); };
+    track = track_video(video, detector, to);
+    enc = encode_track(*track, neutral);
+    neutral = enc->neutral;
+    faps = enc->frames;
+    res.track_seconds = std::chrono::duration<double>(clock::now() - t0).count();
+  } else {
+    fap::Reader r = fap::Reader::open(o.fap_file);
+    fap::Frame f;
+    while (r.next(f)) faps.push_back(f);
+    if (neutral < 0) neutral = zero_frame(faps);
+  }
+  const auto t1 = clock::now();
+  const int64_t end = want_end < 0 ? int64_t(faps.size()) : std::min<int64_t>(want_end, int64_t(faps.size()));
+  if (o.first < 0 || o.first >= end)
+    throw std::runtime_error(video + ": no training frames in " + std::to_string(o.first) + ":" + std::to_string(end) +
+                             " (the video or FAP file has " + std::to_string(faps.size()) + " frames)");
+  if (neutral >= int64_t(faps.size())) throw std::runtime_error(video + ": the neutral frame is past the end");
+
+  // The neutral frame and the reference face fitted on it.
+  cv::Mat ref;
+  {
+    render::VideoReader vr(video);
+    cv::Mat img;
+    for (int64_t i = 0; i <= neutral && vr.read(img); ++i)
+      if (i == neutral) ref = img.clone();
+    if (ref.empty()) throw std::runtime_error(video + ": cannot decode the neutral frame " + std::to_string(neutral));
+  }
+  render::Photo photo;
+  photo.path = video;
+  photo.width = ref.cols;
+  photo.height = ref.rows;
+  render::FaceModel face = render::fit_face(ref, photo, detector);
+  if (enc) face.fapu = enc->fapu;
+  const render::Deformer deformer(face);
+  const std::vector<cv::Point2f> rest = vertices_of(face.mesh);
+  const FeatureCurves ref_curves = track ? FeatureCurves(track->frames[size_t(neutral)].curves) : mesh_curves(face.mesh, rest);
+  WrinkleTrainer trainer(ref, ref_curves, face.mesh, o.train);
+
+  render::VideoReader vr(video);
+  fap::Resolver resolver(fap::Policy::Zero);
+  cv::Mat img;
+  std::vector<cv::Point2f> mesh;
+  for (int64_t i = 0; i < end && vr.read(img); ++i) {
+    if (i < o.first) continue;
+    const fap::Frame& raw = faps[size_t(i)];
+    if (raw.mask.none()) continue;  // face lost
+    fap::Frame g = fap::expand_high_level(resolver.resolve(raw));
+    if (track) {
+      const TrackedFrame& tf = track->frames[size_t(i)];
+      if (!tf.found) continue;
+      const cv::Matx23d to_ref =
+          fit_similarity(tf.landmarks, track->frames[size_t(neutral)].landmarks, rigid_landmarks()).matrix();
+      // The mesh for the rigid ERI: deformed in the reference pose, mapped back into the frame.
+      fap::Frame pose_free = g;
+      for (int k : {48, 49, 50}) pose_free.v[size_t(k - 1)] = 0;
+      deformer.deform(pose_free, mesh);
+      const cv::Matx23d back = invert(to_ref);
+      for (cv::Point2f& p : mesh) p = apply(back, p);
+      trainer.add(img, to_ref, FeatureCurves(tf.curves), mesh, g);
+    } else {
+      deformer.deform(g, mesh);
+      const cv::Matx23d to_ref = fit_similarity(mesh, rest).matrix();
+      trainer.add(img, to_ref, mesh_curves(face.mesh, mesh), mesh, g);
+    }
+    if (o.progress) o.progress("extract", i + 1 - o.first, end - o.first);
+  }
+  res.model = trainer.finish([&](int d, int t) {
+    if (o.progress) o.progress("svr", d, t);
+  });
+  res.train_seconds = std::chrono::duration<double>(clock::now() - t1).count();
+  WrinkleModelInfo& info = res.model.info;
+  info.source = std::filesystem::path(video).filename().string();
+  info.first_frame = o.first;
+  info.end_frame = end;
+  info.reference_frame = neutral;
+  info.seconds = res.train_seconds;
+  return res;
+}
+
+std::filesystem::path default_wrinkle_model_path() { return data::cache_dir() / "default-franck-0-950.feri"; }
+
+std::shared_ptr<const WrinkleModel> default_wrinkle_model(const render::LandmarkDetector& detector,
+                                                          const std::function<void(const std::string&)>& note) {
+  const std::filesystem::path p = default_wrinkle_model_path();
+  auto say = [&](const std::string& s) {
+    if (note)
+      note(s);
+    else
+      std::fprintf(stderr, "feri: %s\n", s.c_str());
+  };
+  if (std::filesystem::exists(p)) {
+    try {
+      auto m = std::make_shared<const WrinkleModel>(load_model(p));
+      const bool aligned = VideoTrainOptions{}.train.ratio.align;
+      if (m->info.alignment == (aligned ? "curves" : "none") && m->info.extraction == kFeriExtraction) return m;
+      say("the cached default wrinkle model was extracted without today's FERI alignment; training it again");
+    } catch (const ModelError& e) {
+      say(std::string("the cached default wrinkle model is unusable (") + e.what() + "); training it again");
+    }
+  }
+  const std::filesystem::path video = data::require(data::Item::FranckVideo);
+  say("training the default wrinkle model on " + video.filename().string() + " frames 0-949 (once; cached in " +
+      p.parent_path().string() + ") ...");
+  VideoTrainOptions o;
+  VideoTrainResult r = train_from_video(video.string(), detector, o);
+  const std::string bytes = serialise_model(r.model);
+  std::filesystem::create_directories(p.parent_path());
+  const std::filesystem::path tmp = p.string() + ".part." + std::to_string(::getpid());
+  {
+    std::ofstream f(tmp, std::ios::binary);
+    f.write(bytes.data(), std::streamsize(bytes.size()));
+    if (!f) throw ModelError(tmp.string() + ": cannot write the default wrinkle model");
+  }
+  std::filesystem::rename(tmp, p);
+  return std::make_shared<const WrinkleModel>(std::move(r.model));
+}
+
+}  // namespace feri
