@@ -69,8 +69,8 @@ double norm(cv::Point2f p) { return std::hypot(double(p.x), double(p.y)); }
 // ---------------------------------------------------------------------------------------
 // Curves
 
-constexpr const char* kNames[kNumCurves] = {"outline", "brow_left", "brow_right", "eye_left", "eye_right", "nose", "mouth"};
-constexpr int kSamples[kNumCurves] = {64, 20, 20, 24, 24, 28, 40};
+using render::kCurves;
+using render::kNumCurves;
 
 // Closed uniform Catmull-Rom spline through `ctrl`, resampled to n points evenly spaced by
 // arc length, the first at ctrl[0].
@@ -181,15 +181,12 @@ fap::FeaturePoints feature_points_from_landmarks(std::span<const cv::Point2f> lm
   return fp;
 }
 
-const char* curve_name(int c) { return kNames[c]; }
-int curve_samples(int c) { return kSamples[c]; }
-
-EdgeCurves edge_curves(std::span<const cv::Point2f> lm) {
+render::CurvePoints edge_curves(std::span<const cv::Point2f> lm) {
   const cv::Point2f er = eye_right(lm), el = eye_left(lm);
   const float iod = float(std::max(1e-3, norm(el - er)));
   const cv::Point2f e = (el - er) * (1.0f / iod);  // along the eye line, towards the image's right
   const cv::Point2f u(e.y, -e.x);                  // up the face (image y decreases)
-  EdgeCurves out;
+  render::CurvePoints out;
   std::vector<cv::Point2f> c;
 
   // outline: jaw 0..16, then an elliptic arc over the forehead back to 0.
@@ -206,7 +203,7 @@ EdgeCurves edge_curves(std::span<const cv::Point2f> lm) {
       c.push_back(centre + ax * (a * std::cos(th)) + u * (h * std::sin(th)));
     }
   }
-  out[0] = resample_closed(c, kSamples[0]);
+  out[0] = resample_closed(c, kCurves[0].samples);
 
   // brows: the landmark line offset up, then back offset down (a closed band).
   const float t = 0.06f * iod;
@@ -216,25 +213,25 @@ EdgeCurves edge_curves(std::span<const cv::Point2f> lm) {
     for (int i = first + 4; i >= first; --i) b.push_back(lm[i] - u * t);
     return b;
   };
-  out[1] = resample_closed(brow(22), kSamples[1]);  // face's left brow: landmarks 22..26
-  out[2] = resample_closed(brow(17), kSamples[2]);
+  out[1] = resample_closed(brow(22), kCurves[1].samples);  // face's left brow: landmarks 22..26
+  out[2] = resample_closed(brow(17), kCurves[2].samples);
 
   auto range = [&](int first, int last) {
     std::vector<cv::Point2f> r;
     for (int i = first; i <= last; ++i) r.push_back(lm[i]);
     return r;
   };
-  out[3] = resample_closed(range(42, 47), kSamples[3]);
-  out[4] = resample_closed(range(36, 41), kSamples[4]);
+  out[3] = resample_closed(range(42, 47), kCurves[3].samples);
+  out[4] = resample_closed(range(36, 41), kCurves[4].samples);
 
   // nose: bridge top, down the image-right side round the nostrils, up the other side.
   {
     const cv::Point2f sl = lm[35] - lm[33], sr = lm[31] - lm[33];
     std::vector<cv::Point2f> n = {lm[27], lm[29] + sl * 0.6f, lm[35] + sl * 0.3f, lm[35], lm[34],
                                   lm[33], lm[32],              lm[31], lm[31] + sr * 0.3f, lm[29] + sr * 0.6f};
-    out[5] = resample_closed(n, kSamples[5]);
+    out[5] = resample_closed(n, kCurves[5].samples);
   }
-  out[6] = resample_closed(range(48, 59), kSamples[6]);
+  out[6] = resample_closed(range(48, 59), kCurves[6].samples);
   return out;
 }
 
@@ -417,7 +414,7 @@ struct Tracker::Impl {
     anchor(box);
     iod_ref = std::max(1e-3, inter_ocular(l));
     lm = l;
-    const EdgeCurves c = edge_curves(l);
+    const render::CurvePoints c = edge_curves(l);
     dense.clear();
     for (const auto& v : c) dense.insert(dense.end(), v.begin(), v.end());
     for (auto& f : filters) f.reset();
@@ -656,7 +653,7 @@ struct Tracker::Impl {
         for (size_t i = 0; i < d.size(); ++i) dlib_offset[i] = fused[i] - d[i];
       }
       // Drift correction: flow points pulled towards the curves of the fused landmarks.
-      const EdgeCurves c = edge_curves(fused);
+      const render::CurvePoints c = edge_curves(fused);
       const float a = float(opt.curve_correction);
       size_t k = 0;
       for (const auto& v : c)
@@ -689,8 +686,8 @@ struct Tracker::Impl {
     }
     size_t k = 0;
     for (int c = 0; c < kNumCurves; ++c) {
-      out.curves[c].assign(dense.begin() + long(k), dense.begin() + long(k + size_t(kSamples[c])));
-      k += size_t(kSamples[c]);
+      out.curves[c].assign(dense.begin() + long(k), dense.begin() + long(k + size_t(kCurves[c].samples)));
+      k += size_t(kCurves[c].samples);
     }
     out.pose = pose_from(out.landmarks, bgr.size(), &rvec, &tvec, true);
     prev_pyr = std::move(f.pyr);
@@ -1154,7 +1151,7 @@ std::string curves_json(const Track& track) {
   j["height"] = track.size.height;
   j["coordinates"] = "image pixels, x right, y down, pixel centres at integers";
   json names = json::array();
-  for (int c = 0; c < kNumCurves; ++c) names.push_back({{"name", kNames[c]}, {"samples", kSamples[c]}});
+  for (const render::CurveInfo& c : kCurves) names.push_back({{"name", c.name}, {"samples", c.samples}});
   j["curves"] = names;
   json frames = json::array();
   for (size_t i = 0; i < track.frames.size(); ++i) {
@@ -1165,7 +1162,7 @@ std::string curves_json(const Track& track) {
       for (int c = 0; c < kNumCurves; ++c) {
         json pts = json::array();
         for (cv::Point2f p : f.curves[size_t(c)]) pts.push_back({r2(p.x), r2(p.y)});
-        cs[kNames[c]] = std::move(pts);
+        cs[kCurves[size_t(c)].name] = std::move(pts);
       }
       fr["curves"] = std::move(cs);
       json lm = json::array();
@@ -1184,12 +1181,10 @@ void draw_overlay(cv::Mat& bgr, const TrackedFrame& f) {
     cv::putText(bgr, "no face", {8, 24}, cv::FONT_HERSHEY_SIMPLEX, 0.7, {0, 0, 255}, 2, cv::LINE_AA);
     return;
   }
-  const cv::Scalar colours[kNumCurves] = {{255, 255, 0}, {0, 200, 255}, {0, 200, 255}, {255, 0, 255},
-                                          {255, 0, 255}, {0, 255, 255}, {0, 128, 255}};
   for (int c = 0; c < kNumCurves; ++c) {
     std::vector<cv::Point> poly;
     for (cv::Point2f p : f.curves[size_t(c)]) poly.emplace_back(int(std::lround(p.x)), int(std::lround(p.y)));
-    cv::polylines(bgr, poly, true, colours[c], 1, cv::LINE_AA);
+    cv::polylines(bgr, poly, true, render::curve_colour(c), 1, cv::LINE_AA);
   }
   for (cv::Point2f p : f.landmarks) cv::circle(bgr, cv::Point(int(std::lround(p.x)), int(std::lround(p.y))), 1, {0, 255, 0}, -1);
   if (f.detected) cv::putText(bgr, "detect", {8, 24}, cv::FONT_HERSHEY_SIMPLEX, 0.6, {0, 255, 0}, 1, cv::LINE_AA);

@@ -38,6 +38,7 @@
 
 #include "fap/fap.h"
 #include "feri/one_euro.h"
+#include "render/curves.h"
 #include "render/landmarks.h"
 #include "render/similarity.h"
 
@@ -59,15 +60,10 @@ fap::FeaturePoints feature_points_from_landmarks(std::span<const cv::Point2f> la
 // ---------------------------------------------------------------------------------------
 // Edge curves: the seven closed curves of the FERI method, densely and evenly sampled.
 
-constexpr int kNumCurves = 7;
-// Same names and order as render::kCurveNames: outline (jaw closed over the forehead),
-// brow_left, brow_right, eye_left, eye_right, nose, mouth (left/right: the face's own).
-const char* curve_name(int c);
-int curve_samples(int c);  // points per curve (the first point is not repeated at the end)
-using EdgeCurves = std::array<std::vector<cv::Point2f>, kNumCurves>;
 // Closed Catmull-Rom splines through control points derived from the landmarks, resampled
-// by arc length, starting at a fixed landmark so that sample i corresponds frame to frame.
-EdgeCurves edge_curves(std::span<const cv::Point2f> landmarks);
+// by arc length to render::kCurves' sample counts, starting at a fixed landmark so that
+// sample i corresponds frame to frame.
+render::CurvePoints edge_curves(std::span<const cv::Point2f> landmarks);
 
 // ---------------------------------------------------------------------------------------
 // Geometry
@@ -193,7 +189,7 @@ struct TrackedFrame {
   bool detected = false;  // the full-frame detector ran on this frame
   std::vector<cv::Point2f> landmarks;  // 68, image pixels, smoothed
   std::vector<cv::Point2f> unsmoothed; // 68: the fused landmarks before smoothing
-  EdgeCurves curves;                   // dense edge curves, image pixels
+  render::CurvePoints curves;          // dense edge curves, image pixels
   HeadPose pose;
 };
 

@@ -15,8 +15,6 @@ namespace feri::render {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-const char* const kCurveNames[7] = {"outline", "brow_left", "brow_right", "eye_left", "eye_right", "nose", "mouth"};
-
 const char* role_name(VertexRole r) {
   switch (r) {
     case VertexRole::Feature: return "feature";

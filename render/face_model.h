@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "fap/fap.h"
+#include "render/curves.h"
 
 namespace feri::render {
 
@@ -51,11 +52,9 @@ struct Triangle {
   Region region = Region::Skin;
 };
 
-// The seven closed edge curves of the FERI method, as vertex index lists (closed: the last
-// vertex connects back to the first). Names: outline (jaw closed over the forehead),
-// brow_left, brow_right, eye_left, eye_right, nose, mouth. Left/right are the face's own.
+// The seven closed edge curves (render/curves.h) by name, as vertex index lists (closed: the
+// last vertex connects back to the first).
 using Curves = std::map<std::string, std::vector<int>, std::less<>>;
-extern const char* const kCurveNames[7];
 
 struct Mesh {
   std::vector<MeshVertex> vertices;

@@ -20,10 +20,10 @@ void fill_curve(cv::Mat& m, const std::vector<cv::Point2f>& pts, int samples, cv
 
 }  // namespace
 
-FeatureCurves mesh_curves(const render::Mesh& mesh, std::span<const cv::Point2f> v) {
-  FeatureCurves out;
-  for (int c = 0; c < 7; ++c) {
-    auto it = mesh.curves.find(render::kCurveNames[c]);
+CurvePoints mesh_curves(const render::Mesh& mesh, std::span<const cv::Point2f> v) {
+  CurvePoints out;
+  for (int c = 0; c < render::kNumCurves; ++c) {
+    auto it = mesh.curves.find(render::kCurves[size_t(c)].name);
     if (it == mesh.curves.end()) continue;
     for (int i : it->second)
       if (i >= 0 && size_t(i) < v.size()) out[size_t(c)].push_back(v[size_t(i)]);
@@ -31,8 +31,8 @@ FeatureCurves mesh_curves(const render::Mesh& mesh, std::span<const cv::Point2f>
   return out;
 }
 
-FeatureCurves transform_curves(const FeatureCurves& c, const cv::Matx23d& m) {
-  FeatureCurves out;
+CurvePoints transform_curves(const CurvePoints& c, const cv::Matx23d& m) {
+  CurvePoints out;
   for (size_t k = 0; k < c.size(); ++k) {
     out[k].reserve(c[k].size());
     for (const cv::Point2f& p : c[k])
@@ -41,14 +41,15 @@ FeatureCurves transform_curves(const FeatureCurves& c, const cv::Matx23d& m) {
   return out;
 }
 
-Masks make_masks(const FeatureCurves& curves, cv::Size size, const MaskOptions& o) {
+Masks make_masks(const CurvePoints& curves, cv::Size size, const MaskOptions& o) {
   Masks m;
   m.F = cv::Mat::zeros(size, CV_8U);
   m.S = cv::Mat::zeros(size, CV_8U);
   fill_curve(m.F, curves[0], o.samples, {0, 0});
   if (o.outline_margin > 0)
     cv::erode(m.F, m.F, cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * o.outline_margin + 1, 2 * o.outline_margin + 1}));
-  for (size_t c = 1; c < 7; ++c) fill_curve(m.S, curves[c], o.samples, {0, 0});
+  for (size_t c = 0; c < curves.size(); ++c)
+    if (render::kCurves[c].feature_region) fill_curve(m.S, curves[c], o.samples, {0, 0});
   if (o.feature_margin > 0)
     cv::dilate(m.S, m.S, cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * o.feature_margin + 1, 2 * o.feature_margin + 1}));
   cv::Mat notS;
@@ -57,7 +58,7 @@ Masks make_masks(const FeatureCurves& curves, cv::Size size, const MaskOptions& 
   return m;
 }
 
-void wrinkle_mask(const FeatureCurves& curves, cv::Size size, cv::Rect roi, cv::Mat& w, const MaskOptions& o) {
+void wrinkle_mask(const CurvePoints& curves, cv::Size size, cv::Rect roi, cv::Mat& w, const MaskOptions& o) {
   roi &= cv::Rect({0, 0}, size);
   if (w.size() != size || w.type() != CV_8U) w.create(size, CV_8U);
   w.setTo(0);
@@ -65,7 +66,8 @@ void wrinkle_mask(const FeatureCurves& curves, cv::Size size, cv::Rect roi, cv::
   cv::Mat r = w(roi);
   fill_curve(r, curves[0], o.samples, roi.tl());
   cv::Mat s = cv::Mat::zeros(roi.size(), CV_8U);
-  for (size_t c = 1; c < 7; ++c) fill_curve(s, curves[c], o.samples, roi.tl());
+  for (size_t c = 0; c < curves.size(); ++c)
+    if (render::kCurves[c].feature_region) fill_curve(s, curves[c], o.samples, roi.tl());
   if (o.feature_margin > 0)
     cv::dilate(s, s, cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * o.feature_margin + 1, 2 * o.feature_margin + 1}));
   r.setTo(0, s);

@@ -9,18 +9,17 @@
 #include <vector>
 
 #include "feri/wrinkle/polar_spline.h"
+#include "render/curves.h"
 #include "render/face_model.h"
 
 namespace feri {
 
-// Curve points in render::kCurveNames order: outline, brow_left, brow_right, eye_left,
-// eye_right, nose, mouth (the same order as feri::EdgeCurves of the tracker).
-using FeatureCurves = std::array<std::vector<cv::Point2f>, 7>;
+using render::CurvePoints;  // the seven curves' points in render::kCurves' order
 
 // The mesh's seven curves at the given vertex positions (deformed or rest).
-FeatureCurves mesh_curves(const render::Mesh& mesh, std::span<const cv::Point2f> vertices);
+CurvePoints mesh_curves(const render::Mesh& mesh, std::span<const cv::Point2f> vertices);
 // The same curves mapped by an affine transform (2x3, double).
-FeatureCurves transform_curves(const FeatureCurves& c, const cv::Matx23d& m);
+CurvePoints transform_curves(const CurvePoints& c, const cv::Matx23d& m);
 
 struct MaskOptions {
   int samples = 128;       // points of each spline polygon
@@ -35,8 +34,8 @@ struct Masks {
 // Masks of the curves in an image of `size`. S is the union of the six feature regions
 // (clipped to nothing: a region may reach outside F); W = F and not S, so W and S are
 // disjoint, W lies inside F and W together with (S within F) is exactly F.
-Masks make_masks(const FeatureCurves& curves, cv::Size size, const MaskOptions& options = {});
+Masks make_masks(const CurvePoints& curves, cv::Size size, const MaskOptions& options = {});
 // Only the wrinkle region, inside `roi` of an image of `size` (the rest of the result is 0).
-void wrinkle_mask(const FeatureCurves& curves, cv::Size size, cv::Rect roi, cv::Mat& w, const MaskOptions& options = {});
+void wrinkle_mask(const CurvePoints& curves, cv::Size size, cv::Rect roi, cv::Mat& w, const MaskOptions& options = {});
 
 }  // namespace feri

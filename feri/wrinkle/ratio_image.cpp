@@ -7,7 +7,7 @@
 
 namespace feri {
 
-cv::Matx23d canonical_transform(const FeatureCurves& ref, cv::Size size, int margin) {
+cv::Matx23d canonical_transform(const CurvePoints& ref, cv::Size size, int margin) {
   if (ref[0].size() < 3) throw std::invalid_argument("canonical frame: the reference outline has fewer than 3 points");
   const std::vector<cv::Point2f> poly = PolarSpline::fit(ref[0]).sample(256);
   const cv::Rect2f b = cv::boundingRect(poly);
@@ -19,8 +19,8 @@ cv::Matx23d canonical_transform(const FeatureCurves& ref, cv::Size size, int mar
 
 namespace {
 
-// Points per curve for the alignment, in kCurveNames order: outline, brows, eyes, nose, mouth.
-constexpr int kControlSamples[7] = {32, 12, 12, 12, 12, 12, 16};
+// Points per curve for the alignment, in render::kCurves order: outline, brows, eyes, nose, mouth.
+constexpr int kControlSamples[render::kNumCurves] = {32, 12, 12, 12, 12, 12, 16};
 constexpr float kKernelScale = 0.01f;  // canonical pixels to kernel units (conditioning)
 
 float tps_kernel(cv::Point2f a, cv::Point2f b) {
@@ -28,7 +28,7 @@ float tps_kernel(cv::Point2f a, cv::Point2f b) {
   return r2 > 0 ? 0.5f * r2 * std::log(r2) : 0.0f;
 }
 
-std::vector<cv::Point2f> control_points(const FeatureCurves& c) {
+std::vector<cv::Point2f> control_points(const CurvePoints& c) {
   std::vector<cv::Point2f> out;
   for (size_t k = 0; k < c.size(); ++k) {
     if (c[k].size() < 3) throw std::invalid_argument("ratio images: a curve has fewer than 3 points");
@@ -75,7 +75,7 @@ cv::Point2f apply(const cv::Matx23d& m, cv::Point2f p) {
   return {float(m(0, 0) * p.x + m(0, 1) * p.y + m(0, 2)), float(m(1, 0) * p.x + m(1, 1) * p.y + m(1, 2))};
 }
 
-RatioExtractor::RatioExtractor(const cv::Mat& ref_bgr, const FeatureCurves& ref_curves, std::vector<cv::Point2f> ref_mesh,
+RatioExtractor::RatioExtractor(const cv::Mat& ref_bgr, const CurvePoints& ref_curves, std::vector<cv::Point2f> ref_mesh,
                                std::vector<render::Tri> tris, const RatioOptions& o)
     : opt_(o), tris_(std::move(tris)) {
   if (ref_bgr.empty() || ref_bgr.type() != CV_8UC3) throw std::invalid_argument("ratio images: the reference frame must be 8-bit BGR");
@@ -171,7 +171,7 @@ void roi_map(const cv::Mat& qx, const cv::Mat& qy, const cv::Matx23d& roi_to_can
 
 }  // namespace
 
-void RatioExtractor::align(const FeatureCurves& curves, const cv::Mat& gray, const cv::Matx23d& minv, cv::Mat& qx,
+void RatioExtractor::align(const CurvePoints& curves, const cv::Mat& gray, const cv::Matx23d& minv, cv::Mat& qx,
                            cv::Mat& qy) const {
   const std::vector<cv::Point2f> e = control_points(curves);
   Eigen::MatrixX2f d(Eigen::Index(e.size()), 2);
@@ -237,13 +237,13 @@ void RatioExtractor::divide(const cv::Mat& le, InFrame&& in_frame, cv::Mat& R) c
   }
 }
 
-void RatioExtractor::feri(const cv::Mat& bgr, const cv::Matx23d& to_ref, const FeatureCurves& curves, cv::Mat& R) const {
+void RatioExtractor::feri(const cv::Mat& bgr, const cv::Matx23d& to_ref, const CurvePoints& curves, cv::Mat& R) const {
   const cv::Matx23d m = compose(canon_, to_ref), minv = invert(m);
   const cv::Mat gray = luma(bgr);
   MaskOptions mo;
   mo.feature_margin = opt_.feature_margin;
   mo.outline_margin = opt_.outline_margin;
-  const FeatureCurves ce = transform_curves(curves, m);
+  const CurvePoints ce = transform_curves(curves, m);
   const Masks me = make_masks(ce, opt_.canonical, mo);
   cv::Mat mx, my, le;
   if (!opt_.align) {  // the stabilised frame as it is

@@ -68,7 +68,7 @@ struct RatioOptions {
 
 // The similarity taking reference image pixels into the canonical image: the outline's
 // bounding box fitted into `size` with `margin` pixels, centred.
-cv::Matx23d canonical_transform(const FeatureCurves& reference_curves, cv::Size size, int margin = kCanonicalMargin);
+cv::Matx23d canonical_transform(const CurvePoints& reference_curves, cv::Size size, int margin = kCanonicalMargin);
 cv::Matx23d compose(const cv::Matx23d& second, const cv::Matx23d& first);  // second after first
 cv::Point2f apply(const cv::Matx23d& m, cv::Point2f p);
 cv::Matx23d invert(const cv::Matx23d& m);  // the inverse affine map
@@ -96,13 +96,13 @@ class RatioExtractor {
  public:
   // The reference (neutral) frame: its BGR image, its seven curves and its mesh vertices
   // (image pixels) with the template's triangles.
-  RatioExtractor(const cv::Mat& reference_bgr, const FeatureCurves& reference_curves,
+  RatioExtractor(const cv::Mat& reference_bgr, const CurvePoints& reference_curves,
                  std::vector<cv::Point2f> reference_mesh, std::vector<render::Tri> triangles,
                  const RatioOptions& options = {});
 
   // FERI of a frame. to_reference maps the frame's pixels into the reference pose; curves
   // are the frame's own (frame pixels). R: CV_32F of the canonical size.
-  void feri(const cv::Mat& bgr, const cv::Matx23d& to_reference, const FeatureCurves& curves, cv::Mat& R) const;
+  void feri(const cv::Mat& bgr, const cv::Matx23d& to_reference, const CurvePoints& curves, cv::Mat& R) const;
   // ERI of a frame: mesh is the frame's mesh (frame pixels, template topology).
   void eri(const cv::Mat& bgr, const cv::Matx23d& to_reference, std::span<const cv::Point2f> mesh, cv::Mat& R) const;
 
@@ -118,7 +118,7 @@ class RatioExtractor {
   // canonical coordinates (qx, qy: CV_32F of the canonical size). canonical_curves: the
   // frame's curves in those coordinates; gray: its luminance (CV_32F, frame pixels); minv:
   // its canonical coordinates to its pixels.
-  void align(const FeatureCurves& canonical_curves, const cv::Mat& gray, const cv::Matx23d& minv, cv::Mat& qx,
+  void align(const CurvePoints& canonical_curves, const cv::Mat& gray, const cv::Matx23d& minv, cv::Mat& qx,
              cv::Mat& qy) const;
 
  private:

@@ -91,7 +91,7 @@ VideoTrainResult train_from_video(const std::string& video, const render::Landma
   if (enc) face.fapu = enc->fapu;
   const render::Deformer deformer(face);
   const std::vector<cv::Point2f> rest = vertices_of(face.mesh);
-  const FeatureCurves ref_curves = track ? FeatureCurves(track->frames[size_t(neutral)].curves) : mesh_curves(face.mesh, rest);
+  const CurvePoints ref_curves = track ? track->frames[size_t(neutral)].curves : mesh_curves(face.mesh, rest);
   WrinkleTrainer trainer(ref, ref_curves, face.mesh, o.train);
 
   render::VideoReader vr(video);
@@ -114,7 +114,7 @@ VideoTrainResult train_from_video(const std::string& video, const render::Landma
       deformer.deform(pose_free, mesh);
       const cv::Matx23d back = invert(to_ref);
       for (cv::Point2f& p : mesh) p = apply(back, p);
-      trainer.add(img, to_ref, FeatureCurves(tf.curves), mesh, g);
+      trainer.add(img, to_ref, tf.curves, mesh, g);
     } else {
       deformer.deform(g, mesh);
       const cv::Matx23d to_ref = fit_similarity(mesh, rest).matrix();

@@ -21,7 +21,7 @@ std::string now_iso() {
 
 }  // namespace
 
-WrinkleTrainer::WrinkleTrainer(const cv::Mat& ref_bgr, const FeatureCurves& ref_curves, const render::Mesh& ref_mesh,
+WrinkleTrainer::WrinkleTrainer(const cv::Mat& ref_bgr, const CurvePoints& ref_curves, const render::Mesh& ref_mesh,
                                const TrainOptions& o)
     : opt_(o), ex_(ref_bgr, ref_curves, [&] {
         std::vector<cv::Point2f> v;
@@ -41,7 +41,7 @@ WrinkleTrainer::WrinkleTrainer(const cv::Mat& ref_bgr, const FeatureCurves& ref_
   if (pixels_.empty()) throw std::invalid_argument("wrinkle model: the reference frame's wrinkle region is empty");
 }
 
-void WrinkleTrainer::add(const cv::Mat& bgr, const cv::Matx23d& to_ref, const FeatureCurves& curves,
+void WrinkleTrainer::add(const cv::Mat& bgr, const cv::Matx23d& to_ref, const CurvePoints& curves,
                          std::span<const cv::Point2f> mesh, const fap::Frame& expanded) {
   auto vec = [&](const cv::Mat& R) {
     Eigen::VectorXf v(Eigen::Index(pixels_.size()));

@@ -28,12 +28,12 @@ struct TrainOptions {
 class WrinkleTrainer {
  public:
   // The reference (neutral) frame: image, its curves, and its fitted mesh (template topology).
-  WrinkleTrainer(const cv::Mat& reference_bgr, const FeatureCurves& reference_curves, const render::Mesh& reference_mesh,
+  WrinkleTrainer(const cv::Mat& reference_bgr, const CurvePoints& reference_curves, const render::Mesh& reference_mesh,
                  const TrainOptions& options = {});
   // One training frame: image, its similarity to the reference pose, its curves and mesh
   // (frame pixels; the mesh may be empty when eri_baseline is off) and its resolved,
   // FAP 1/2-expanded FAPs.
-  void add(const cv::Mat& bgr, const cv::Matx23d& to_reference, const FeatureCurves& curves,
+  void add(const cv::Mat& bgr, const cv::Matx23d& to_reference, const CurvePoints& curves,
            std::span<const cv::Point2f> mesh, const fap::Frame& expanded);
   int frames() const { return int(feri_.size()); }
   const RatioExtractor& extractor() const { return ex_; }

@@ -256,8 +256,8 @@ WrinkleLayer::WrinkleLayer(std::shared_ptr<const WrinkleModel> model, const rend
   }
   coef_.resize(size_t(m.components()));
 
-  for (int c = 0; c < 7; ++c) {
-    auto it = mesh_->curves.find(render::kCurveNames[c]);
+  for (int c = 0; c < render::kNumCurves; ++c) {
+    auto it = mesh_->curves.find(render::kCurves[size_t(c)].name);
     std::vector<int> idx;
     if (it != mesh_->curves.end())
       for (int i : it->second)
@@ -333,7 +333,7 @@ cv::Rect WrinkleLayer::region(const std::vector<cv::Point2f>& deformed, cv::Size
   // wrinkle_mask (masks.h) of the deformed mesh's curves with the default options, built
   // only inside the outline's box: the same polar splines and polygons, the outline filled
   // and the six feature regions cleared.
-  for (size_t c = 0; c < 7; ++c) {
+  for (size_t c = 0; c < curves_.size(); ++c) {
     curves_[c].clear();
     for (int i : curve_vertices_[c]) curves_[c].push_back(deformed[size_t(i)]);
   }
@@ -346,7 +346,7 @@ cv::Rect WrinkleLayer::region(const std::vector<cv::Point2f>& deformed, cv::Size
   w_.create(box.size(), CV_8U);
   w_.setTo(0);
   if (box.empty()) return box;
-  for (size_t c = 0; c < 7; ++c) {
+  for (size_t c = 0; c < curves_.size(); ++c) {
     if (curves_[c].size() < 3) continue;
     const PolarSpline s = PolarSpline::fit(curves_[c]);
     const cv::Point2d o = s.centroid();
@@ -359,7 +359,7 @@ cv::Rect WrinkleLayer::region(const std::vector<cv::Point2f>& deformed, cv::Size
     }
     const cv::Point* ptr = poly_.data();
     const int np = int(poly_.size());
-    cv::fillPoly(w_, &ptr, &np, 1, cv::Scalar(c == 0 ? 255 : 0), cv::LINE_8, 4);
+    cv::fillPoly(w_, &ptr, &np, 1, cv::Scalar(render::kCurves[c].feature_region ? 0 : 255), cv::LINE_8, 4);
   }
   return box;
 }

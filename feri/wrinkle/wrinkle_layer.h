@@ -78,9 +78,9 @@ class WrinkleLayer {
   Eigen::MatrixXf basis_;
   SvrPredictor svr_;
   std::vector<float> coef_;
-  std::vector<std::vector<int>> curve_vertices_;  // the seven curves' vertex indices (kCurveNames order)
+  std::vector<std::vector<int>> curve_vertices_;  // the seven curves' vertex indices (render::kCurves order)
   std::vector<double> cos_, sin_;                 // the mask polygons' sample angles
-  FeatureCurves curves_;
+  CurvePoints curves_;
   std::vector<cv::Point> poly_;
   cv::Mat r_, w_;  // w_: the wrinkle region inside the last box (box-sized)
   // apply_to_photo's fixed work: the rest W as runs of consecutive photo pixels, and each

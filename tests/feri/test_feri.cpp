@@ -64,7 +64,7 @@ TEST(PolarSpline, EllipseThroughItsPoints) {
 }
 
 TEST(Masks, NestedCurvesDisjointAsStated) {
-  FeatureCurves c;
+  CurvePoints c;
   c[0] = circle({100, 100}, 80, 64);
   c[1] = circle({70, 60}, 10, 16);
   c[2] = circle({130, 60}, 10, 16);
@@ -169,7 +169,7 @@ struct Synthetic {
 };
 
 cv::Mat paint_furrows(const render::FaceModel& f, const cv::Mat& photo) {
-  const FeatureCurves c = mesh_curves(f.mesh, [&] {
+  const CurvePoints c = mesh_curves(f.mesh, [&] {
     std::vector<cv::Point2f> v;
     for (const auto& mv : f.mesh.vertices) v.push_back(mv.p);
     return v;

@@ -278,9 +278,9 @@ TEST(Geometry, SimilarityFitRecoversAKnownTransform) {
 
 TEST(Geometry, EdgeCurvesAreDenseAndFollowTheLandmarks) {
   auto lm = sample_face();
-  feri::EdgeCurves c = feri::edge_curves(lm);
-  for (int k = 0; k < feri::kNumCurves; ++k) {
-    ASSERT_EQ(int(c[size_t(k)].size()), feri::curve_samples(k)) << feri::curve_name(k);
+  feri::render::CurvePoints c = feri::edge_curves(lm);
+  for (int k = 0; k < feri::render::kNumCurves; ++k) {
+    ASSERT_EQ(int(c[size_t(k)].size()), feri::render::kCurves[size_t(k)].samples) << feri::render::kCurves[size_t(k)].name;
     // Evenly spaced: no gap more than twice the mean spacing.
     double total = 0, worst = 0;
     const auto& v = c[size_t(k)];
@@ -288,10 +288,10 @@ TEST(Geometry, EdgeCurvesAreDenseAndFollowTheLandmarks) {
       double d = cv::norm(v[(i + 1) % v.size()] - v[i]);
       total += d, worst = std::max(worst, d);
     }
-    EXPECT_LT(worst, 2.0 * total / double(v.size())) << feri::curve_name(k);
+    EXPECT_LT(worst, 2.0 * total / double(v.size())) << feri::render::kCurves[size_t(k)].name;
   }
-  EXPECT_STREQ(feri::curve_name(0), "outline");
-  EXPECT_STREQ(feri::curve_name(6), "mouth");
+  EXPECT_STREQ(feri::render::kCurves[0].name, "outline");
+  EXPECT_STREQ(feri::render::kCurves[6].name, "mouth");
   // Sample 0 sits on the first control landmark: the outline starts at the jaw (0), the
   // mouth at the right corner (48), the left eye at its inner corner (42).
   EXPECT_NEAR(cv::norm(c[0][0] - lm[0]), 0, 1e-3);
@@ -658,7 +658,7 @@ TEST_F(Franck, CommandWritesTheFapFileCurvesAndOverlay) {
   nlohmann::json j = nlohmann::json::parse(in);
   EXPECT_EQ(j["format"], "feri-curves");
   ASSERT_EQ(j["frames"].size(), 48u);
-  EXPECT_EQ(j["frames"][0]["curves"]["outline"].size(), size_t(feri::curve_samples(0)));
+  EXPECT_EQ(j["frames"][0]["curves"]["outline"].size(), size_t(feri::render::kCurves[0].samples));
   EXPECT_EQ(j["frames"][0]["landmarks"].size(), 68u);
   feri::render::VideoReader ov((d / "o.mkv").string());
   EXPECT_EQ(ov.size(), cv::Size(360, 288));
