@@ -10,7 +10,8 @@
 #include <opencv2/imgproc.hpp>
 #include <optional>
 
-#include "feri/track.h"
+#include "feri/track/encode.h"
+#include "feri/track/track.h"
 #include "feri/wrinkle/wrinkle_layer.h"
 #include "feri/wrinkle/evaluate.h"
 #include "feri/wrinkle/model_file.h"

@@ -1,5 +1,5 @@
 // feri track: a video of a real face to a FAP file (and, optionally, its dense edge curves
-// as JSON and a debug overlay video). The tracking and encoding live in feri/track.h.
+// as JSON and a debug overlay video). The tracking and encoding live in feri/track/.
 #include <unistd.h>
 
 #include <chrono>
@@ -9,7 +9,9 @@
 #include <opencv2/imgproc.hpp>
 #include <string>
 
-#include "feri/track.h"
+#include "feri/track/encode.h"
+#include "feri/track/output.h"
+#include "feri/track/track.h"
 #include "render/video.h"
 #include "tools/atomic_output.h"
 #include "tools/commands.h"

@@ -9,7 +9,8 @@
 #include <limits>
 #include <optional>
 
-#include "feri/track.h"
+#include "feri/track/encode.h"
+#include "feri/track/track.h"
 #include "feri/wrinkle/model_file.h"
 #include "render/data.h"
 #include "render/deform.h"

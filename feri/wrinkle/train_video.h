@@ -16,7 +16,7 @@ namespace feri {
 
 struct VideoTrainOptions {
   int64_t first = 0, end = 950;    // frames [first, end); end < 0: to the end of the video
-  std::string fap_file;            // empty: track the video (feri/track.h)
+  std::string fap_file;            // empty: track the video (feri/track/track.h)
   int64_t neutral = -1;            // reference frame; < 0: the tracker's choice (with a FAP file: its frame nearest zero)
   TrainOptions train;
   // progress(stage, done, total): stage "track", "extract", "svr".

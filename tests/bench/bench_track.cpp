@@ -8,7 +8,9 @@
 #include <cstdlib>
 #include <string>
 
-#include "feri/track.h"
+#include "feri/track/encode.h"
+#include "feri/track/inner_lips.h"
+#include "feri/track/track.h"
 #include "render/data.h"
 #include "render/landmarks.h"
 #include "render/video.h"

@@ -24,8 +24,14 @@
 #include <tuple>
 
 #include "fap/fap.h"
-#include "feri/one_euro.h"
-#include "feri/track.h"
+#include "feri/track/edge_curves.h"
+#include "feri/track/encode.h"
+#include "feri/track/head_pose.h"
+#include "feri/track/inner_lips.h"
+#include "feri/track/landmark_map.h"
+#include "feri/track/neutral_frame.h"
+#include "feri/track/output.h"
+#include "feri/track/track.h"
 #include "render/data.h"
 #include "render/default_face.h"
 #include "render/deform.h"

@@ -1,4 +1,4 @@
-// The inner lip edges from colour (feri/track.h: refine_inner_lips).
+// The inner lip edges from colour (feri/track/inner_lips.h).
 //
 // dlib's shape predictor places the inner lip points poorly on the renderer's open mouth: it
 // follows the teeth bands and the jaw rather than the lips (landmark r 0.46-0.95 against
@@ -20,7 +20,10 @@
 
 #include "fap/fap.h"
 
-#include "feri/track.h"
+#include "feri/track/inner_lips.h"
+#include "feri/track/landmark_geometry.h"
+#include "feri/track/landmark_map.h"
+#include "render/face_model.h"
 
 namespace feri {
 namespace {

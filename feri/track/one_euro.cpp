@@ -1,4 +1,4 @@
-#include "feri/one_euro.h"
+#include "feri/track/one_euro.h"
 
 #include <cmath>
 #include <numbers>

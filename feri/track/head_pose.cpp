@@ -1,0 +1,166 @@
+#include "feri/track/head_pose.h"
+
+#include <algorithm>
+#include <cmath>
+#include <opencv2/calib3d.hpp>
+#include <stdexcept>
+
+#include "render/face_model.h"
+#include "render/mesh_template.h"
+
+namespace feri {
+namespace {
+
+using namespace landmark_geometry;
+
+// Head pose: a generic 3D face of our own numbers (millimetres; x to the image's right,
+// y down, z away from the camera), for the rigid landmarks only.
+
+struct ModelPoint {
+  int landmark;
+  float x, y, z;
+};
+constexpr ModelPoint kFace3d[] = {
+    {36, -44, 0, 12}, {39, -15, 1, 4},  {42, 15, 1, 4},   {45, 44, 0, 12},  {27, 0, -3, -2},
+    {28, 0, 10, -9},  {29, 0, 22, -16}, {30, 0, 34, -24}, {31, -13, 42, -6}, {32, -7, 44, -11},
+    {33, 0, 45, -14}, {34, 7, 44, -11}, {35, 13, 42, -6},
+};
+
+// The pose relative to the neutral frame (NeutralPose, whose stabilisation every FAP is
+// measured after) rests on the points no FAP moves: the eye corners, the nose bridge and
+// the columella base. Not the nose tip and nostrils (FAPs 61-64 move them, and a flared
+// nostril or a bent tip turned the head: on the renderer's own landmarks bend_nose slope
+// 0.57, open_jaw 1.15, shift_jaw r 0.82), nor the nostrils' inner points 32/34 (they move
+// with the flare: second closed loop lower_t_midlip_o r 0.95 -> 0.97), nor 29, low on the
+// bridge, which the renderer moves by half the tip's raise or bend (FAPs 63/64): with it
+// the still head of the second closed loop read pitch and yaw RMS 1500 / 2100 units, r
+// -0.94 with 63 / 64, and the lower lids and shift_jaw r 0.79 / 0.83 / 0.93 instead of
+// 0.86 / 0.92 / 0.97 (franck open_jaw vs lip gap 0.921 with it, 0.929 without).
+constexpr int kPoseRigid[] = {36, 39, 42, 45, 27, 28, 33};
+
+}  // namespace
+
+std::span<const int> rigid_landmarks() { return kRigid; }
+
+double inter_ocular(std::span<const cv::Point2f> lm) { return norm(eye_left(lm) - eye_right(lm)); }
+
+HeadPose estimate_pose(std::span<const cv::Point2f> lm, cv::Size image) {
+  HeadPose p;
+  const cv::Point2f d = eye_left(lm) - eye_right(lm);
+  p.roll = -std::atan2(double(d.y), double(d.x));
+  std::vector<cv::Point3f> obj;
+  std::vector<cv::Point2f> img;
+  for (const ModelPoint& m : kFace3d) {
+    obj.emplace_back(m.x, m.y, m.z);
+    img.push_back(lm[m.landmark]);
+  }
+  const double f = image.width;
+  const cv::Matx33d K(f, 0, image.width / 2.0, 0, f, image.height / 2.0, 0, 0, 1);
+  // SQPnP finds the global minimum of the reprojection error from scratch every frame (an
+  // iterative solver chained from the previous pose can run away into a flipped pose).
+  cv::Mat r, t;
+  if (!cv::solvePnP(obj, img, K, cv::noArray(), r, t, false, cv::SOLVEPNP_SQPNP)) return p;
+  cv::Matx33d R;
+  cv::Rodrigues(r, R);
+  // The face's forward direction (towards the camera: -z in the model) in camera coordinates.
+  const cv::Vec3d fwd(-R(0, 2), -R(1, 2), -R(2, 2));
+  p.yaw = std::atan2(fwd[0], -fwd[2]);                    // nose towards the image's right = face's left
+  p.pitch = std::asin(std::clamp(fwd[1], -1.0, 1.0));     // nose down
+  return p;
+}
+
+std::vector<cv::Point2f> stabilise(std::span<const cv::Point2f> frame, std::span<const cv::Point2f> neutral) {
+  const Similarity s = fit_similarity(frame, neutral, kRigid);
+  std::vector<cv::Point2f> out;
+  out.reserve(frame.size());
+  for (cv::Point2f p : frame) out.push_back(s(p));
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------
+// Pose relative to the neutral frame (the renderer's weak-perspective model)
+
+NeutralPose::NeutralPose(std::span<const cv::Point2f> neutral) : neutral_(neutral.begin(), neutral.end()) {
+  if (neutral.size() != size_t(render::kNumLandmarks)) throw std::invalid_argument("expected 68 landmarks");
+  const render::MeshTemplate& t = render::mesh_template();
+  // The template's depths scaled as the renderer's fit scales them (render/fit.cpp): by the
+  // similarity from the template's landmark vertices to the landmarks, not by the eye
+  // centres' distance (5% larger on the default face, which read yaw 5% low).
+  std::vector<cv::Point2f> from, to;
+  for (const render::TemplateVertex& v : t.vertices)
+    if (v.landmark >= 0 && v.landmark < render::kNumLandmarks)
+      from.emplace_back(float(v.p.x), float(v.p.y)), to.push_back(neutral[size_t(v.landmark)]);
+  const double scale = from.size() >= 2 ? fit_similarity(from, to).scale() : inter_ocular(neutral);
+  depth_.assign(neutral.size(), 0.f);
+  for (const render::TemplateVertex& v : t.vertices)
+    if (v.landmark >= 0 && v.landmark < render::kNumLandmarks) depth_[size_t(v.landmark)] = float(v.depth * scale);
+  for (int i : kPoseRigid) centre_ += cv::Point2d(neutral[size_t(i)]);
+  centre_ *= 1.0 / double(std::size(kPoseRigid));
+}
+
+cv::Point2f NeutralPose::apply(const RelativePose& p, size_t i, cv::Point2f q) const {
+  const double x = q.x - centre_.x, y = q.y - centre_.y, d = depth_[i];
+  const double u = x * std::cos(p.yaw) + d * std::sin(p.yaw), v = y * std::cos(p.pitch) + d * std::sin(p.pitch);
+  const double cr = std::cos(p.roll), sr = std::sin(p.roll);
+  return {float(p.scale * (u * cr + v * sr) + p.t.x), float(p.scale * (-u * sr + v * cr) + p.t.y)};
+}
+
+// The outer eye corners' height counts for 0.3 in the pose fit: it follows the lids and the
+// skin above the corner (which a brow raise lifts) in the flow, while their x and the other
+// rigid points hold. On a still head the outer brows alone read pitch / yaw RMS 940 / 1160
+// units with full weight, 360 / 1040 with 0.3; second closed loop lower lids r 0.86 / 0.92
+// -> 0.92 / 0.94 and shift_jaw 0.97 -> 0.99, first loop roll RMS 299 -> 288, franck
+// open_jaw vs lip gap 0.929 -> 0.935 (0.5 and 0.15 read within 0.02 of these; 0 lost 0.05
+// on the right lower lid).
+constexpr double kOuterCornerHeightWeight = 0.3;
+
+RelativePose NeutralPose::fit(std::span<const cv::Point2f> frame, bool with_pitch) const {
+  if (frame.size() != neutral_.size()) throw std::invalid_argument("expected 68 landmarks");
+  // Start from the similarity of the rigid landmarks (angle() is clockwise on screen).
+  const Similarity sim = fit_similarity(neutral_, frame, kPoseRigid);
+  RelativePose p;
+  p.scale = sim.scale();
+  p.roll = -sim.angle();
+  p.t = cv::Point2d(sim(cv::Point2f(centre_)));
+  const double huber = 0.03 * std::max(1e-6, inter_ocular(neutral_)) * p.scale;
+  for (int iter = 0; iter < 20; ++iter) {
+    cv::Matx66d JtJ = cv::Matx66d::zeros();
+    cv::Vec6d Jtr = cv::Vec6d::all(0);
+    const double ca = std::cos(p.yaw), sa = std::sin(p.yaw), cb = std::cos(p.pitch), sb = std::sin(p.pitch);
+    const double cr = std::cos(p.roll), sr = std::sin(p.roll), sc = p.scale;
+    for (int i : kPoseRigid) {
+      const double x = neutral_[size_t(i)].x - centre_.x, y = neutral_[size_t(i)].y - centre_.y, d = depth_[size_t(i)];
+      const double u = x * ca + d * sa, v = y * cb + d * sb;
+      const double px = sc * (u * cr + v * sr) + p.t.x, py = sc * (-u * sr + v * cr) + p.t.y;
+      const double rx = frame[size_t(i)].x - px, ry = frame[size_t(i)].y - py;
+      const double e = std::hypot(rx, ry), w = e > huber ? huber / e : 1.0;
+      const double du = -x * sa + d * ca, dv = -y * sb + d * cb;
+      // d(px, py) / d(scale, roll, yaw, pitch, tx, ty)
+      const double pw = with_pitch ? 1.0 : 0.0;  // held at 0: the SVD solve then leaves it there
+      const cv::Vec6d jx(u * cr + v * sr, sc * (-u * sr + v * cr), sc * cr * du, pw * sc * sr * dv, 1, 0);
+      const cv::Vec6d jy(-u * sr + v * cr, sc * (-u * cr - v * sr), -sc * sr * du, pw * sc * cr * dv, 0, 1);
+      const double wy = (i == 36 || i == 45) ? kOuterCornerHeightWeight : 1.0;
+      JtJ += w * (jx * jx.t() + wy * jy * jy.t());
+      Jtr += w * (jx * rx + wy * jy * ry);
+    }
+    cv::Vec6d step;
+    if (!cv::solve(JtJ, Jtr, step, cv::DECOMP_SVD)) break;
+    p.scale += step[0], p.roll += step[1], p.yaw += step[2], p.pitch += step[3], p.t.x += step[4], p.t.y += step[5];
+    if (std::abs(step[2]) + std::abs(step[3]) + std::abs(step[1]) < 1e-7 && std::abs(step[4]) + std::abs(step[5]) < 1e-4) break;
+  }
+  return p;
+}
+
+std::vector<cv::Point2f> NeutralPose::stabilise(std::span<const cv::Point2f> frame, const RelativePose& p) const {
+  const double ca = std::cos(p.yaw), sa = std::sin(p.yaw), cb = std::cos(p.pitch), sb = std::sin(p.pitch);
+  const double cr = std::cos(p.roll), sr = std::sin(p.roll), k = 1 / std::max(1e-9, p.scale);
+  std::vector<cv::Point2f> out(frame.size());
+  for (size_t i = 0; i < frame.size(); ++i) {
+    const double dx = frame[i].x - p.t.x, dy = frame[i].y - p.t.y, d = i < depth_.size() ? depth_[i] : 0.0;
+    const double u = k * (dx * cr - dy * sr), v = k * (dx * sr + dy * cr);  // R(roll)^T / scale
+    out[i] = cv::Point2f(float(centre_.x + (u - d * sa) / ca), float(centre_.y + (v - d * sb) / cb));
+  }
+  return out;
+}
+
+}  // namespace feri

@@ -1,0 +1,43 @@
+// Measures on 68 iBUG landmarks (image pixels) that every stage of the tracker shares.
+#pragma once
+
+#include <cmath>
+#include <opencv2/core.hpp>
+#include <span>
+
+namespace feri {
+
+// The distance between the eye centres (the means of the eye contours).
+double inter_ocular(std::span<const cv::Point2f> landmarks);
+
+// The rigid landmarks: eye corners and the nose, which no expression moves much. The
+// similarity stabilisation and the tracker's box and loss checks rest on them.
+std::span<const int> rigid_landmarks();
+
+namespace landmark_geometry {
+
+// 27, the top of the nose bridge, moves with the brows (the renderer moves it 3 px with a
+// 9 px brow raise, as the skin there does), so the pose takes part of a brow raise away
+// (closed loop brow slope 0.82; 0.87-0.89 without 27 in NeutralPose). It stays: without
+// it the eyelids' r fell from 0.94-0.96 to 0.88 (other motion leaking into the lid points).
+constexpr int kRigid[] = {36, 39, 42, 45, 27, 28, 29, 30, 31, 32, 33, 34, 35};
+
+inline double norm(cv::Point2f p) { return std::hypot(double(p.x), double(p.y)); }
+
+inline cv::Point2f mean_of(std::span<const cv::Point2f> lm, int first, int last) {
+  cv::Point2f s(0, 0);
+  for (int i = first; i <= last; ++i) s += lm[i];
+  return s * (1.0f / float(last - first + 1));
+}
+
+inline cv::Point2f eye_right(std::span<const cv::Point2f> lm) { return mean_of(lm, 36, 41); }  // image left
+inline cv::Point2f eye_left(std::span<const cv::Point2f> lm) { return mean_of(lm, 42, 47); }   // image right
+
+inline bool is_rigid(size_t i) {
+  for (int r : kRigid)
+    if (size_t(r) == i) return true;
+  return false;
+}
+
+}  // namespace landmark_geometry
+}  // namespace feri

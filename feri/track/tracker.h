@@ -1,0 +1,101 @@
+// The frame-by-frame tracker: pyramidal Lucas-Kanade flow of the landmarks and of dense
+// points along the seven edge curves, fused with dlib's 68 landmarks
+// (render::LandmarkDetector), which correct the flow's drift; the inner lip points moved to
+// the lips' colour edges (refine_inner_lips); the upper outer lip and the eyelids also flow
+// from the key frame (the frame of the last detection), which carries no drift; the curve
+// points pulled back to the curves derived from the landmarks; a one-euro filter on the
+// landmarks. The face is detected (dlib HOG) on the first frame and again whenever tracking
+// is lost; once a second a detection around the tracked face verifies it.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <span>
+#include <vector>
+
+#include "fap/fap.h"
+#include "feri/track/head_pose.h"
+#include "feri/track/one_euro.h"
+#include "render/curves.h"
+#include "render/landmarks.h"
+
+namespace feri {
+
+struct TrackOptions {
+  int landmark_interval = 1;  // run the shape predictor every N frames, Lucas-Kanade in between
+  // Frames tracked together (Tracker::step on a span): their shape predictions run in
+  // parallel threads, the flow and the fusion in order; the results are the same as frame
+  // by frame (1). BM_Track on franck: 232 frames/s with 2, 191 with 1, on 2 cores.
+  int batch = 2;
+  double verify_seconds = 1;  // verify the tracked face with a local detection this often (0: never)
+  // One-euro filter on the landmarks: causal in Tracker::step; track_video then also runs
+  // it backwards over the whole video and averages the two, so the result does not lag.
+  bool smooth = true;
+  // In inter-ocular distances per second (the landmarks are filtered in IOD units).
+  OneEuroParams smoothing{2.0, 1.5, 1.0};
+  double curve_correction = 0.5;  // drift correction: weight of the landmark curve over the flow point
+  // Fusion of each landmark's flow with dlib's landmark. The flow is sub-pixel while the
+  // texture holds, dlib is off by several pixels in ways that follow the expression and the
+  // pose (on the rendered default face it hardly follows an outward lip-corner stretch, 0-2
+  // px of 9, and misplaces the eye corners by up to 5 px on a head turn), so
+  // the flow carries the motion and dlib pulls it back only by drift_gain of the part of
+  // their disagreement beyond dlib_tolerance (inter-ocular distances), per frame, the
+  // disagreement averaged over drift_seconds (dlib's answer jumps from frame to frame where
+  // it is unsure). A landmark whose flow fails the forward-backward check (error above
+  // fb_limit IOD; from a quarter of it on, partly) moves as dlib's landmark does, keeping
+  // its offset from it.
+  double dlib_tolerance = 0.1;
+  // The tolerance on the outer lip points between the corners (49-53, 55-59): their flow
+  // drifts as the lip deforms under its window (the lower lip's middle by 3-4 px on the
+  // second closed loop, raise_b_midlip_o r 0.84; 0.92 with this), and dlib errs less there
+  // than at the corners, which it hardly follows on a stretch.
+  double lip_tolerance = 0.05;
+  double drift_gain = 0.5;
+  double drift_seconds = 0.5;  // time constant of the disagreement average (0: each frame's own)
+  double fb_limit = 0.02;
+  // The inner lip middles (61-63, 65-67), whose flow breaks over the opening mouth: dlib
+  // leads, the flow weighing flow_weight when they agree, falling to 0 at 0.1 IOD apart.
+  double flow_weight = 0.5;
+  // dlib's inner lip middles moved to the lips' edges in the picture (refine_inner_lips)
+  // before they are fused.
+  bool refine_lips = true;
+  // Lucas-Kanade window side in pixels for the expression landmarks (brows, lids, lips; at
+  // most 15, the pyramid's border); the jaw line, eye corners, nose and curves use 15.
+  int flow_window = 9;
+  int64_t max_frames = -1;        // stop after this many frames (-1: all)
+  bool threaded_decode = true;    // decode on a second thread
+  // Called after every frame with the decoded image and its result (debug overlays).
+  std::function<void(int64_t index, const cv::Mat& bgr, const struct TrackedFrame&)> on_frame;
+  // Called after every frame: frames done, frames expected (-1 if unknown).
+  std::function<void(int64_t done, int64_t total)> progress;
+};
+
+struct TrackedFrame {
+  bool found = false;     // a face was tracked in this frame
+  bool detected = false;  // the full-frame detector ran on this frame
+  std::vector<cv::Point2f> landmarks;  // 68, image pixels, smoothed
+  std::vector<cv::Point2f> unsmoothed; // 68: the fused landmarks before smoothing
+  render::CurvePoints curves;          // dense edge curves, image pixels
+  HeadPose pose;
+};
+
+// Frame-by-frame tracker (the state between frames). The detector must outlive it.
+class Tracker {
+ public:
+  Tracker(const render::LandmarkDetector& detector, fap::Rational rate, TrackOptions options = {});
+  ~Tracker();
+  Tracker(Tracker&&) noexcept;
+  TrackedFrame step(const cv::Mat& bgr);
+  // Consecutive frames at once (see TrackOptions::batch); one result per frame, in order.
+  std::vector<TrackedFrame> step(std::span<const cv::Mat> frames);
+  int64_t detections() const;  // full-frame detector runs
+  int64_t predictions() const; // shape predictor runs
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace feri
