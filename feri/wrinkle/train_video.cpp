@@ -9,12 +9,11 @@
 #include <limits>
 #include <optional>
 
-#include "feri/track/encode.h"
-#include "feri/track/track.h"
+#include "feri/track/head_pose.h"
+#include "feri/wrinkle/performer.h"
 #include "feri/wrinkle/model_file.h"
 #include "render/data.h"
 #include "render/deform.h"
-#include "render/fit.h"
 #include "render/video.h"
 
 namespace feri {
@@ -26,74 +25,34 @@ std::vector<cv::Point2f> vertices_of(const render::Mesh& m) {
   return v;
 }
 
-// The frame of a FAP file nearest the neutral face: the least sum of |value| over its
-// transmitted FAPs (the earliest on a tie). A tracked file's neutral frame is all zeros.
-int64_t zero_frame(const std::vector<fap::Frame>& faps) {
-  int64_t best = 0;
-  double best_sum = std::numeric_limits<double>::infinity();
-  for (size_t i = 0; i < faps.size(); ++i) {
-    if (faps[i].mask.none()) continue;
-    double sum = 0;
-    for (int k = 1; k <= fap::kNumFaps; ++k)
-      if (faps[i].has(k)) sum += std::abs(double(faps[i].value(k)));
-    if (sum < best_sum) best_sum = sum, best = int64_t(i);
-  }
-  return best;
-}
-
 }  // namespace
 
 VideoTrainResult train_from_video(const std::string& video, const render::LandmarkDetector& detector,
                                   const VideoTrainOptions& o) {
   using clock = std::chrono::steady_clock;
   VideoTrainResult res;
-  std::vector<fap::Frame> faps;  // by frame index from 0
-  std::optional<Track> track;
-  std::optional<Encoded> enc;
-  int64_t neutral = o.neutral;
-  const int64_t want_end = o.end;
-  if (o.fap_file.empty()) {
-    const auto t0 = clock::now();
-    TrackOptions to;
-    to.max_frames = want_end < 0 ? -1 : want_end;
-    if (o.progress) to.progress = [&](int64_t d, int64_t t) { o.progress("track", d, t); };
-    track = track_video(video, detector, to);
-    enc = encode_track(*track, neutral);
-    neutral = enc->neutral;
-    faps = enc->frames;
-    res.track_seconds = std::chrono::duration<double>(clock::now() - t0).count();
-  } else {
-    fap::Reader r = fap::Reader::open(o.fap_file);
-    fap::Frame f;
-    while (r.next(f)) faps.push_back(f);
-    if (neutral < 0) neutral = zero_frame(faps);
-  }
+  PerformerOptions po;
+  po.max_frames = o.end < 0 ? -1 : o.end;
+  po.fap_file = o.fap_file;
+  po.neutral = o.neutral;
+  if (o.progress) po.track_progress = [&](int64_t d, int64_t t) { o.progress("track", d, t); };
+  Performer perf = open_performer(video, detector, po);
+  res.track_seconds = perf.track_seconds;
   const auto t1 = clock::now();
-  const int64_t end = want_end < 0 ? int64_t(faps.size()) : std::min<int64_t>(want_end, int64_t(faps.size()));
+  const std::vector<fap::Frame>& faps = perf.faps;
+  const int64_t end = o.end < 0 ? int64_t(faps.size()) : std::min<int64_t>(o.end, int64_t(faps.size()));
   if (o.first < 0 || o.first >= end)
     throw std::runtime_error(video + ": no training frames in " + std::to_string(o.first) + ":" + std::to_string(end) +
                              " (the video or FAP file has " + std::to_string(faps.size()) + " frames)");
-  if (neutral >= int64_t(faps.size())) throw std::runtime_error(video + ": the neutral frame is past the end");
-
-  // The neutral frame and the reference face fitted on it.
-  cv::Mat ref;
-  {
-    render::VideoReader vr(video);
-    cv::Mat img;
-    for (int64_t i = 0; i <= neutral && vr.read(img); ++i)
-      if (i == neutral) ref = img.clone();
-    if (ref.empty()) throw std::runtime_error(video + ": cannot decode the neutral frame " + std::to_string(neutral));
-  }
-  render::Photo photo;
-  photo.path = video;
-  photo.width = ref.cols;
-  photo.height = ref.rows;
-  render::FaceModel face = render::fit_face(ref, photo, detector);
-  if (enc) face.fapu = enc->fapu;
+  if (perf.neutral >= int64_t(faps.size())) throw std::runtime_error(video + ": the neutral frame is past the end");
+  fit_reference(perf, detector);
+  const int64_t neutral = perf.neutral;
+  const std::optional<Track>& track = perf.track;
+  const render::FaceModel& face = perf.face;
   const render::Deformer deformer(face);
   const std::vector<cv::Point2f> rest = vertices_of(face.mesh);
   const CurvePoints ref_curves = track ? track->frames[size_t(neutral)].curves : mesh_curves(face.mesh, rest);
-  WrinkleTrainer trainer(ref, ref_curves, face.mesh, o.train);
+  WrinkleTrainer trainer(perf.reference, ref_curves, face.mesh, o.train);
 
   render::VideoReader vr(video);
   fap::Resolver resolver(fap::Policy::Zero);
