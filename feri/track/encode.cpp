@@ -65,14 +65,11 @@ Encoded encode_track(const Track& track, int64_t neutral, bool round) {
       const RelativePose rp = pose->fit(f.landmarks);
       // Displacements are measured with the head turn undone through the template depths
       // (NeutralPose::stabilise, the renderer's own model): a turn shifts each point by its
-      // depth, which a similarity cannot undo, so yaw leaked into the lip corners (closed
-      // loop stretch_l_cornerlip_o r 0.87 with the similarity alone, 0.97 this way). Pitch is
-      // held at 0 for this (a second fit): its 2D estimate moves with the expression (on a
-      // still head the nose FAPs alone read pitch RMS 750 units), and undoing it put that on
-      // every point in front of or behind the rigid points. With the renderer's chin at depth
-      // 0.5, franck's tracked FAPs then reproduced his real frames worse (wrinkle-region SSIM
-      // 0.7729 -> 0.7613, geometry only), though the jaw under a nod read better (third
-      // closed loop open_jaw r 0.85 -> 0.97, franck open_jaw vs lip gap 0.935 -> 0.950).
+      // depth, which a similarity cannot undo, so yaw would leak into the lip corners. Pitch
+      // is held at 0 for this (a second fit): its 2D estimate moves with the expression, and
+      // undoing it would put that on every point in front of or behind the rigid points;
+      // franck's real frames are reproduced better without it, though the jaw under a nod
+      // reads less of its motion.
       const RelativePose turn = pose->fit(f.landmarks, false);
       std::vector<cv::Point2f> stabilised = pose->stabilise(f.landmarks, turn);
       move_towards_lip_bodies(stabilised, n.landmarks);

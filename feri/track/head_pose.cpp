@@ -28,14 +28,10 @@ constexpr ModelPoint kFace3d[] = {
 
 // The pose relative to the neutral frame (NeutralPose, whose stabilisation every FAP is
 // measured after) rests on the points no FAP moves: the eye corners, the nose bridge and
-// the columella base. Not the nose tip and nostrils (FAPs 61-64 move them, and a flared
-// nostril or a bent tip turned the head: on the renderer's own landmarks bend_nose slope
-// 0.57, open_jaw 1.15, shift_jaw r 0.82), nor the nostrils' inner points 32/34 (they move
-// with the flare: second closed loop lower_t_midlip_o r 0.95 -> 0.97), nor 29, low on the
-// bridge, which the renderer moves by half the tip's raise or bend (FAPs 63/64): with it
-// the still head of the second closed loop read pitch and yaw RMS 1500 / 2100 units, r
-// -0.94 with 63 / 64, and the lower lids and shift_jaw r 0.79 / 0.83 / 0.93 instead of
-// 0.86 / 0.92 / 0.97 (franck open_jaw vs lip gap 0.921 with it, 0.929 without).
+// the columella base. Not the nose tip and nostrils (FAPs 61-64 move them, so a flared
+// nostril or a bent tip would turn the head), nor the nostrils' inner points 32/34 (they
+// move with the flare), nor 29, low on the bridge, which the renderer moves with the tip's
+// raise or bend (FAPs 63/64).
 constexpr int kPoseRigid[] = {36, 39, 42, 45, 27, 28, 33};
 
 }  // namespace
@@ -107,11 +103,8 @@ cv::Point2f NeutralPose::apply(const RelativePose& p, size_t i, cv::Point2f q) c
 
 // The outer eye corners' height counts for 0.3 in the pose fit: it follows the lids and the
 // skin above the corner (which a brow raise lifts) in the flow, while their x and the other
-// rigid points hold. On a still head the outer brows alone read pitch / yaw RMS 940 / 1160
-// units with full weight, 360 / 1040 with 0.3; second closed loop lower lids r 0.86 / 0.92
-// -> 0.92 / 0.94 and shift_jaw 0.97 -> 0.99, first loop roll RMS 299 -> 288, franck
-// open_jaw vs lip gap 0.929 -> 0.935 (0.5 and 0.15 read within 0.02 of these; 0 lost 0.05
-// on the right lower lid).
+// rigid points hold; at full weight a brow raise reads as pitch and yaw, at 0 the pose
+// loses the lower lids' support.
 constexpr double kOuterCornerHeightWeight = 0.3;
 
 RelativePose NeutralPose::fit(std::span<const cv::Point2f> frame, bool with_pitch) const {

@@ -1,8 +1,8 @@
 // The inner lip edges from colour (feri/track/inner_lips.h).
 //
 // dlib's shape predictor places the inner lip points poorly on the renderer's open mouth: it
-// follows the teeth bands and the jaw rather than the lips (landmark r 0.46-0.95 against
-// the renderer's vertices, slopes 0.3-0.76), and the flow breaks over the cavity. The lips
+// follows the teeth bands and the jaw rather than the lips, and the flow breaks over the
+// cavity. The lips
 // themselves are easy to see there: between the outer lip points (which dlib and the flow
 // track well), each column of an open mouth runs lip, then teeth or cavity, then lip again.
 // Each lip's colour is sampled near its outer contour in the same frame, so it follows the

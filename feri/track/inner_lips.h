@@ -41,8 +41,8 @@ void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& landmarks);
 // its outer counterpart did (the FAP of the same name with "_o": lower_t_midlip and
 // lower_t_midlip_o). The picture's point weighs 0.35 against the body's: the inner edges
 // read 1-3 px off the rendered vertices (the lower lip's inner part, the photo's line of
-// contact stretched open, reads as not lip), and lips mostly move as bodies (xface's
-// streams move each inner point with its outer one, r 0.74-1.00). Where the lips meet, the
+// contact stretched open, reads as not lip), and lips mostly move as bodies (real FAP
+// streams move each inner point with its outer one). Where the lips meet, the
 // picture shows only the line of contact: each inner point stays on its side of it or
 // passes it towards its body (pressed lips pass each other in MPEG-4's terms,
 // lower_t_midlip and raise_b_midlip both positive). Where they part (from 0.05 inter-ocular

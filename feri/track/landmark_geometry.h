@@ -16,10 +16,9 @@ std::span<const int> rigid_landmarks();
 
 namespace landmark_geometry {
 
-// 27, the top of the nose bridge, moves with the brows (the renderer moves it 3 px with a
-// 9 px brow raise, as the skin there does), so the pose takes part of a brow raise away
-// (closed loop brow slope 0.82; 0.87-0.89 without 27 in NeutralPose). It stays: without
-// it the eyelids' r fell from 0.94-0.96 to 0.88 (other motion leaking into the lid points).
+// 27, the top of the nose bridge, moves a little with the brows, as the skin there does, so
+// the stabilisation takes part of a brow raise away; it stays because without it other
+// motion leaks into the eyelid points.
 constexpr int kRigid[] = {36, 39, 42, 45, 27, 28, 29, 30, 31, 32, 33, 34, 35};
 
 inline double norm(cv::Point2f p) { return std::hypot(double(p.x), double(p.y)); }

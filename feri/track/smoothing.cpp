@@ -12,9 +12,8 @@ void smooth_without_lag(Track& track, const OneEuroParams& params) {
   std::vector<OneEuroFilter> filters(2 * render::kNumLandmarks, OneEuroFilter(params));
   // Near a run's ends one of the two filters has only just started and passes its raw
   // input, while the other is still settling from the far side: the one that just started
-  // takes over there (over kEdge frames). Plain halves put half the backward filter's lag
-  // on a first frame chosen as the neutral, an offset on every FAP (closed loop outer lip
-  // corner 60: mean error -13 -> -31 units).
+  // takes over there (over kEdge frames). Plain halves would put half the backward filter's
+  // lag on a first frame chosen as the neutral, an offset on every FAP.
   constexpr double kEdge = 5;
   const size_t n = track.frames.size();
   for (size_t first = 0; first < n;) {

@@ -9,9 +9,8 @@ namespace feri {
 // A whole video's landmarks smoothed without lag: the tracker's causal one-euro output
 // averaged with the same filter run backwards over the unsmoothed landmarks, per run of
 // frames between detections (where the tracker restarts its filters). The causal filter
-// alone lags 2-3 frames on a lip or lid moving at 0.5 Hz, which the lip FAPs (the lip's
-// motion less the jaw's, each lagging on its own rhythm) read as error: second closed
-// loop raise_b_midlip_o r 0.70.
+// alone lags a few frames on a lip or lid moving slowly, which the lip FAPs (the lip's
+// motion less the jaw's, each lagging on its own rhythm) read as error.
 void smooth_without_lag(Track& track, const OneEuroParams& params);
 
 }  // namespace feri

@@ -59,9 +59,8 @@ struct Tracker::Impl {
 
   // dlib leads (TrackOptions::flow_weight) on the inner lip middles (61-63, 65-67), whose
   // flow breaks as the mouth opens and closes over the cavity. (On the jaw line it would
-  // follow dlib's chin, which turns with the head where the renderer's stays: shift_jaw then
-  // reads the turn, and the carry correction puts it on the lip corners, closed loop
-  // stretch r 0.98 -> 0.76.)
+  // follow dlib's chin, which turns with the head where the renderer's stays: shift_jaw would
+  // read the turn, and the carry correction would put it on the lip corners.)
   static bool dlib_leads(size_t i) { return (i >= 61 && i <= 63) || (i >= 65 && i <= 67); }
   static bool outer_lip_between_corners(size_t i) { return (i >= 49 && i <= 53) || (i >= 55 && i <= 59); }
   // The points that also flow from the key frame (flow_from_key_frame): the upper outer
@@ -110,8 +109,8 @@ struct Tracker::Impl {
     ++predictions;
     // The flow starts from these points and keeps their errors, and the neutral frame's
     // FAPU comes from them: the predictor recentred and averaged over jittered boxes
-    // (~30 ms, once per detection). One plain prediction on the detector's box put the
-    // default face's lip corners 6 px wide (closed loop MW 9% large: every corner FAP low).
+    // (once per detection): one plain prediction on the detector's box places the lip
+    // corners too wide, which would make MW large and every corner FAP low.
     init(faces[0].box, predict(bgr, faces[0].box, true));
     return true;
   }
@@ -164,13 +163,9 @@ struct Tracker::Impl {
     // Two groups, each with its own window: the expression landmarks (brows, lids, lips)
     // with flow_window; the jaw line, the rigid landmarks and the curve points with kWin.
     // The small window follows a feature's own motion where the skin around it moves less
-    // (a stretched lip corner, a raised brow: 15 px read 0.6-0.85 of the rendered motion,
-    // 9 px 0.8-0.9); the jaw line's weak contour needs the larger one (with 9 px, franck
-    // open_jaw vs lip opening r 0.90 instead of 0.92), and so do the rigid landmarks on
-    // fast head motion (with 9 px franck lost the face once in 600 frames). So do the nose
-    // tip and nostrils: with 9 px the closed loop read FAPs 61-64 better (slopes 0.54-0.62
-    // against 0.31-0.50), but franck's tracked FAPs reproduced his real frames worse (feri
-    // eval, geometry only, wrinkle-region SSIM 0.7127 -> 0.7028).
+    // (a stretched lip corner, a raised brow); the jaw line's weak contour needs the larger
+    // one, and so do the rigid landmarks on fast head motion, and the nose tip and nostrils:
+    // with the small window franck's tracked FAPs reproduce his real frames worse.
     const cv::Size small(opt.flow_window, opt.flow_window);
     auto in_small = [&](size_t i) {
       return i < nl && i >= 17 && !is_rigid(i);
@@ -253,18 +248,12 @@ struct Tracker::Impl {
   // The upper outer lip and the eyelids also flow from the key frame, starting where the
   // flow from the previous frame put them: where that flow passes the forward-backward check
   // and lands within 0.1 IOD, it takes the place of the frame-to-frame flow, which adds a
-  // little error at every frame, and loses the lids' texture on a blink. On other tools' real
-  // streams (ClosedLoop.OtherToolsFapFiles) that error had carried the upper lip away within
-  // seconds: FAP 51's least r 0.16, now 0.89; 55 / 56, 0.44 / 0.21, now 0.83 / 0.88 (second
-  // closed loop 0.992 / 0.975 / 0.978, now 0.995 / 0.991 / 0.979); the lids 19 / 21, 0.85 /
-  // 0.21, now 0.91 / 0.53. On franck, feri eval (geometry only) SSIM 0.7259 -> 0.7267 with
-  // the lip, 0.7292 with the lids too. The cost: the first closed loop's blinks read a little
-  // smaller (upper lids slope 0.41 / 0.48 -> 0.38 / 0.43, r 0.983 / 0.986 -> 0.979 / 0.982).
-  // Not the lower lip, which stretches over the teeth as it opens: its flow from the key
-  // frame then passes the check at the wrong place (xface joy FAP 57 r 0.36 -> -0.05); nor
-  // the lip corners, which on a real face fold as they stretch (franck SSIM 0.7228 with
-  // them); nor the jaw line (0.7184); the brows gained 0.0005 (0.7297). One pyramid level:
-  // the starting point is close.
+  // little error at every frame (on real streams it carries the upper lip away within
+  // seconds) and loses the lids' texture on a blink; the price is slightly smaller blinks.
+  // Not the lower lip, which stretches over the teeth as it opens (its flow from the key
+  // frame then passes the check at the wrong place), nor the lip corners, which on a real
+  // face fold as they stretch, nor the jaw line. One pyramid level: the starting point is
+  // close.
   void flow_from_key_frame(Flow& r, const std::vector<uchar>& status) const {
     if (key_pyr.empty() || key_lm.size() != r.flow.size()) return;
     const double iod = std::max(1e-3, inter_ocular(r.flow));
@@ -304,8 +293,8 @@ struct Tracker::Impl {
           // The flow carries the motion; dlib pulls back only the part of the disagreement
           // beyond its tolerance. A point whose flow failed the check moves as dlib's
           // landmark does: dlib's place plus its offset from the track at the last frame
-          // (taking dlib's place itself stepped the point by dlib's bias, several pixels at
-          // a stretched lip corner, and the step stayed: closed loop corner r 0.88).
+          // (taking dlib's place itself would step the point by dlib's bias, several pixels
+          // at a stretched lip corner, and the step would stay).
           const double fb0 = opt.fb_limit / 4, fail = std::clamp((f.fb[i] / iod - fb0) / (opt.fb_limit - fb0), 0.0, 1.0);
           const cv::Point2f carried = dlib_offset.empty() ? d[i] : d[i] + dlib_offset[i];
           const cv::Point2f p = f.flow[i] + (carried - f.flow[i]) * float(fail);

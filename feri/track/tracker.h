@@ -27,7 +27,7 @@ struct TrackOptions {
   int landmark_interval = 1;  // run the shape predictor every N frames, Lucas-Kanade in between
   // Frames tracked together (Tracker::step on a span): their shape predictions run in
   // parallel threads, the flow and the fusion in order; the results are the same as frame
-  // by frame (1). BM_Track on franck: 232 frames/s with 2, 191 with 1, on 2 cores.
+  // by frame (1), only faster.
   int batch = 2;
   double verify_seconds = 1;  // verify the tracked face with a local detection this often (0: never)
   // One-euro filter on the landmarks: causal in Tracker::step; track_video then also runs
@@ -48,9 +48,8 @@ struct TrackOptions {
   // its offset from it.
   double dlib_tolerance = 0.1;
   // The tolerance on the outer lip points between the corners (49-53, 55-59): their flow
-  // drifts as the lip deforms under its window (the lower lip's middle by 3-4 px on the
-  // second closed loop, raise_b_midlip_o r 0.84; 0.92 with this), and dlib errs less there
-  // than at the corners, which it hardly follows on a stretch.
+  // drifts as the lip deforms under its window, and dlib errs less there than at the
+  // corners, which it hardly follows on a stretch.
   double lip_tolerance = 0.05;
   double drift_gain = 0.5;
   double drift_seconds = 0.5;  // time constant of the disagreement average (0: each frame's own)

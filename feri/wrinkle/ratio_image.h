@@ -9,13 +9,11 @@
 // a similarity, then aligned to the reference by the seven curves alone (no mesh): each
 // curve's polar spline is sampled at the same angles in both frames and a thin-plate spline
 // through those points carries every reference pixel to where that skin is in the frame.
-// The curves say nothing about the skin between them (on the synthetic performer under full
-// motion the spline misses the mesh's motion on W_R by 0.65 canonical pixels RMS), so a
+// The curves say nothing about the skin between them, so a
 // smooth optical flow between the reference's luminance and the frame's, aligned by the
 // curves, refines the alignment (Farneback, smoothed over W_R with a Gaussian of flow_sigma
-// canonical pixels so that it follows the texture's shift, not the wrinkles: 0.40 pixels
-// RMS; a flow at the reference's full resolution reached 0.31 but took the wrinkles for
-// motion, corr(predicted, truth) 0.945 -> 0.79 at 2% motion). Its luminance Y_E there
+// canonical pixels so that it follows the texture's shift, not the wrinkles, which a flow at
+// the reference's full resolution takes for motion). Its luminance Y_E there
 // is divided by the reference's Y_R on W_E intersected with W_R (the wrinkle regions of both
 // frames, from their own curves), and R = 1 elsewhere. Dark pixels (either luminance below
 // the dark guard) give 1, and R is clamped to [min_ratio, max_ratio]. Without the
