@@ -8,7 +8,7 @@
 // mean and the eigen FERIs are smoothed at construction and a frame's smoothed R is one
 // matrix-vector product on the pixels the smoothing reaches; the SVR bank is laid out for
 // prediction (SvrPredictor); only triangles whose canonical footprint reaches those pixels
-// are mapped. tests/feri/test_wrinkle_layer.cpp holds the straightforward version and the
+// are mapped. tests/wrinkle/test_wrinkle_layer.cpp holds the straightforward version and the
 // tolerance between the two.
 #pragma once
 

@@ -1,3 +1,6 @@
-# Tracking a real face and encoding FAPs (issue 5): tests/track/test_track.cpp. Tests that
-# need the setup cache (franck.mp4) or dlib's model skip with a message when they are absent.
-feri_test(test_track SOURCES test_track.cpp LIBS feri_model)
+# Tracking a real face and encoding FAPs: one test file per kind. Tests that need the setup
+# cache (franck.mp4) or dlib's model skip with a message when they are absent.
+feri_test(test_track_units SOURCES test_track_units.cpp LIBS feri_model LABELS quick)
+feri_test(test_track_cli SOURCES test_track_cli.cpp LIBS feri_model LABELS quick)
+feri_test(test_track_video SOURCES test_track_video.cpp LIBS feri_model LABELS slow)
+feri_test(test_closed_loop SOURCES test_closed_loop.cpp LIBS feri_model LABELS slow)

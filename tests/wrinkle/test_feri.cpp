@@ -490,7 +490,7 @@ TEST_F(SyntheticPerformer, ShadingAloneIsExtractedExactly) {
   };
   const double ce = correlation(vec(X), vec(T)), cf = correlation(vec(E), vec(T));
   std::printf("flat photo: exact-mesh ERI vs truth %.4f, FERI %.4f\n", ce, cf);
-  EXPECT_GE(ce, 0.99);  // measured 0.9999
+  EXPECT_GE(ce, 0.99);
   EXPECT_GE(cf, 0.93);  // 0.967: the spline between the curves misses the mesh's motion
 }
 

@@ -94,8 +94,7 @@ TEST_F(TrainCli, TrainsEvaluatesAndRendersWithTheModel) {
 
 // A FAP file does not say which frame was its neutral: train takes the frame whose FAPs are
 // nearest zero, which for a file from `feri track` is exactly its neutral frame (a model
-// whose reference is another frame pairs each FAP vector with the wrong face: 0 with
-// franck's first 5 s gave SSIM 0.60 for geometry alone, against 0.72).
+// whose reference is another frame pairs each FAP vector with the wrong face).
 TEST_F(TrainCli, WithAFapFileTheReferenceIsTheTrackersNeutralFrame) {
   const fs::path fap = dir_ / "t.fap", model = dir_ / "m.feri";
   ASSERT_EQ(feri("track " + q(video_) + " --max-frames 200 -o " + q(fap)), 0) << err();
@@ -162,9 +161,8 @@ TEST_F(TrainCli, DefaultModelIsTrainedOnFirstUseAndCached) {
     EXPECT_EQ(e.path().filename().string().find(".part"), std::string::npos) << "left behind: " << e.path();
 
   // The realism check on held-out frames: the wrinkles bring the render closer to
-  // the real frames in the wrinkle region. Measured on 950:2000 every 25th: SSIM 0.7745 ->
-  // 0.7814 (+0.0069); it was -0.004 when the neutral frame was
-  // chosen in the first 5 s, where franck smiles (the model's reference then was a smile).
+  // the real frames in the wrinkle region (which needs a neutral reference frame: franck
+  // smiles through his first 5 s).
 #if defined(__SANITIZE_ADDRESS__)
   // A quality figure, not a memory check (eval runs under the sanitizers in the CLI test
   // above): here it would take the test past ctest's 10 minutes.
@@ -177,9 +175,7 @@ TEST_F(TrainCli, DefaultModelIsTrainedOnFirstUseAndCached) {
   ASSERT_NE(mean_row, std::string::npos) << out();
   std::printf("%s", out().substr(mean_row).c_str());
   // And the geometry alone, the tracker's fidelity on a real video: the performer's neutral
-  // frame animated by his tracked FAPs against his real frames. 0.7745 measured (0.7663
-  // while the renderer's chin sat at depth 0, mesh template version 3); the tracker of
-  // 9c5c3e0 (pose points and the nose's flow window tuned on the closed loops) read 0.725.
+  // frame animated by his tracked FAPs against his real frames.
   // The mean row: "mean", then SSIM without and with wrinkles, then the PSNRs.
   std::istringstream row(out().substr(mean_row));
   std::string label;
