@@ -2,7 +2,8 @@
 
 #include <filesystem>
 
-#include "feri/track.h"
+#include "feri/track/neutral_frame.h"
+#include "feri/track/track.h"
 #include "render/image_io.h"
 #include "render/video.h"
 #include "tools/commands.h"
