@@ -429,10 +429,10 @@ std::unique_ptr<VideoWriter> open_exr(const std::string& p, cv::Size s, const Vi
 }
 
 const VideoKind kKinds[] = {
-    {"h264", ".mp4", "H.264 (libx264) in MP4, yuv420p (odd sizes padded to even)", true, open_h264},
-    {"ffv1", ".mkv", "FFV1 in Matroska, lossless bgr0", true, open_ffv1},
-    {"png", ".png", "numbered 8-bit RGB PNG files", false, open_png},
-    {"exr", ".exr", "numbered half-float linear RGB OpenEXR files", false, open_exr},
+    {"h264", ".mp4", "H.264 (libx264) in MP4, yuv420p (odd sizes padded to even)", true, false, open_h264},
+    {"ffv1", ".mkv", "FFV1 in Matroska, lossless bgr0", true, false, open_ffv1},
+    {"png", ".png", "numbered 8-bit RGB PNG files", false, true, open_png},
+    {"exr", ".exr", "numbered half-float linear RGB OpenEXR files", false, true, open_exr},
 };
 
 }  // namespace

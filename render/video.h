@@ -82,6 +82,7 @@ struct VideoKind {
   const char* extension;  // ".mp4"
   const char* summary;    // "H.264 (libx264) in MP4"
   bool audio;             // can carry a sound track
+  bool sequence;          // one file per frame (made atomic by the writer itself, file by file)
   std::unique_ptr<VideoWriter> (*open)(const std::string& path, cv::Size size, const VideoOptions& options);
 };
 std::span<const VideoKind> video_kinds();

@@ -46,7 +46,7 @@ int run_track(const TrackArgs& a) {
   bool debug_sequence = false;  // png/exr frame files: the writer renames them itself on finish()
   if (!a.debug.empty()) {
     const render::VideoKind& k = render::video_kind(a.debug);  // throws for an unknown extension
-    debug_sequence = std::string(k.name) == "png" || std::string(k.name) == "exr";
+    debug_sequence = k.sequence;
     if (!debug_sequence) debug_out = std::make_unique<AtomicOutput>(a.debug);
   }
 

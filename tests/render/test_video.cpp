@@ -89,6 +89,14 @@ TEST(Video, KindsByExtension) {
   EXPECT_THROW(feri::render::video_kind("x.mp4", "vp9"), VideoError);
 }
 
+TEST(Video, FrameSequencesAreTheKindsWithoutSound) {
+  for (const auto& k : feri::render::video_kinds()) {
+    SCOPED_TRACE(k.name);
+    EXPECT_EQ(k.sequence, !k.audio);
+    EXPECT_EQ(k.sequence, std::string(k.name) == "png" || std::string(k.name) == "exr");
+  }
+}
+
 TEST(Video, Ffv1RoundTripIsBitExact) {
   TempDir dir;
   for (cv::Size size : {cv::Size(512, 600), cv::Size(333, 201)}) {
