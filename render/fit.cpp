@@ -4,6 +4,7 @@
 #include <ceres/cubic_interpolation.h>
 
 #include <chrono>
+#include <memory>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 #include <set>
@@ -181,76 +182,84 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-}  // namespace
-
-FaceModel fit_face(const cv::Mat& bgr, const Photo& photo, const LandmarkDetector& detector, const FitOptions& opt) {
-  const auto t0 = std::chrono::steady_clock::now();
-  const std::string name = photo.path.string();
-  if (bgr.empty() || bgr.type() != CV_8UC3) throw FitError(name + ": expected an 8-bit colour image");
-  if (std::min(bgr.cols, bgr.rows) < 48)
-    throw FitError(name + ": the image is too small (" + std::to_string(bgr.cols) + "x" + std::to_string(bgr.rows) +
-                   "); a face needs at least about 80x80 pixels");
-  const MeshTemplate& tm = mesh_template();
-
-  // 1. Which face.
-  const std::vector<DetectedFace> faces = detector.detect(bgr);
+// 1. Which face: the one asked for, or the only one (or the largest when allowed).
+size_t pick_face(const std::vector<DetectedFace>& faces, const std::string& name, const FitOptions& opt) {
   if (faces.empty()) throw FitError(name + ": no face found");
-  size_t pick = 0;
   if (opt.face) {
     if (*opt.face < 0 || size_t(*opt.face) >= faces.size())
       throw FitError(name + ": --face " + std::to_string(*opt.face) + " but " + std::to_string(faces.size()) +
                      " face(s) found: " + describe_faces(faces));
-    pick = size_t(*opt.face);
-  } else if (faces.size() > 1 && !opt.largest) {
+    return size_t(*opt.face);
+  }
+  if (faces.size() > 1 && !opt.largest)
     throw FitError(name + ": " + std::to_string(faces.size()) + " faces found (" + describe_faces(faces) +
                    "); choose one with --face N or --largest");
-  }
+  return 0;
+}
 
-  FaceModel m;
-  m.photo = photo;
-  m.photo.width = bgr.cols, m.photo.height = bgr.rows;
-  m.face_box = faces[pick].box;
-  m.landmarks = opt.stable_landmarks ? detector.stable_landmarks(bgr, m.face_box)
-                                     : detector.landmarks(bgr, m.face_box);
+// 2. The template placed on the landmarks: each vertex's landmark target, the placement and
+// the vertices it puts in the photo, the ones the refinement moves.
+struct Placement {
+  std::vector<cv::Point2d> target;  // landmark (or landmark mean) target per vertex
+  std::vector<bool> has_target;
+  Similarity sim;
+  double iod = 0;  // the template's IOD is 1
+  Affine place;
+  std::vector<std::array<double, 2>> x;  // vertex positions, refined in place
+  std::vector<bool> free;                // inside and on the outline; rings and border follow
+};
 
-  // 2. Place the template by an affine map from the landmarks.
+Placement place_template(const MeshTemplate& tm, const std::vector<cv::Point2f>& landmarks) {
   const int nv = int(tm.vertices.size());
+  Placement p;
   std::vector<cv::Point2d> from, to;
-  std::vector<cv::Point2d> target(nv);  // landmark (or landmark mean) target per vertex
-  std::vector<bool> has_target(nv, false);
+  p.target.resize(nv);
+  p.has_target.assign(nv, false);
   for (int i = 0; i < nv; ++i) {
     const TemplateVertex& v = tm.vertices[i];
     if (v.landmark >= 0) {
-      target[i] = m.landmarks[v.landmark];
-      has_target[i] = true;
-      from.push_back(v.p), to.push_back(target[i]);
+      p.target[i] = landmarks[v.landmark];
+      p.has_target[i] = true;
+      from.push_back(v.p), to.push_back(p.target[i]);
     } else if (!v.landmark_mean.empty()) {
-      for (int l : v.landmark_mean) target[i] += cv::Point2d(m.landmarks[l]);
-      target[i] /= double(v.landmark_mean.size());
-      has_target[i] = true;
+      for (int l : v.landmark_mean) p.target[i] += cv::Point2d(landmarks[l]);
+      p.target[i] /= double(v.landmark_mean.size());
+      p.has_target[i] = true;
     }
   }
-  const Similarity sim = fit_similarity(from, to);
-  const double iod = sim.scale();  // the template's IOD is 1
+  p.sim = fit_similarity(from, to);
+  p.iod = p.sim.scale();
   // The mesh is placed by the affine map that best fits the landmarks (the similarity
   // for the scale): passive vertices then follow an affine change of the photo exactly.
-  const Affine place = fit_affine(from, to);
-  const double W = bgr.cols - 1, H = bgr.rows - 1;
-  bool clamped = false;
-  auto clamp_in = [&](cv::Point2d p) {
-    cv::Point2d q(std::clamp(p.x, 0.0, W), std::clamp(p.y, 0.0, H));
-    if (q != p) clamped = true;
-    return q;
-  };
-  std::vector<std::array<double, 2>> x(nv);
-  std::vector<bool> free(nv);
+  p.place = fit_affine(from, to);
+  p.x.resize(nv);
+  p.free.resize(nv);
   for (int i = 0; i < nv; ++i) {
-    free[i] = tm.vertices[i].ring <= 0;  // inside and on the outline; rings and border follow
-    const cv::Point2d p = place(tm.vertices[i].p);
-    x[i] = {p.x, p.y};
+    p.free[i] = tm.vertices[i].ring <= 0;
+    const cv::Point2d q = p.place(tm.vertices[i].p);
+    p.x[i] = {q.x, q.y};
   }
+  return p;
+}
 
-  // 3. Refine with Ceres.
+// What the refinement reads from the photo: edge strength in [0, 1) for the contours, and a
+// smoothed grey image for the pupils, each with its bicubic interpolator.
+struct ImageTerms {
+  cv::Mat strength, eye_grey;  // CV_64F
+  Grid edge_grid, grey_grid;
+  Interp edge, grey;
+  ImageTerms(cv::Mat s, cv::Mat g)
+      : strength(std::move(s)),
+        eye_grey(std::move(g)),
+        edge_grid(strength.ptr<double>(), 0, strength.rows, 0, strength.cols),
+        grey_grid(eye_grey.ptr<double>(), 0, eye_grey.rows, 0, eye_grey.cols),
+        edge(edge_grid),
+        grey(grey_grid) {}
+  ImageTerms(const ImageTerms&) = delete;
+  ImageTerms& operator=(const ImageTerms&) = delete;
+};
+
+std::unique_ptr<ImageTerms> image_terms(const cv::Mat& bgr, cv::Rect face_box, double iod) {
   cv::Mat grey8, grey;
   cv::cvtColor(bgr, grey8, cv::COLOR_BGR2GRAY);
   grey8.convertTo(grey, CV_32F, 1.0 / 255);
@@ -259,66 +268,72 @@ FaceModel fit_face(const cv::Mat& bgr, const Photo& photo, const LandmarkDetecto
   cv::Sobel(smooth, gx, CV_32F, 1, 0);
   cv::Sobel(smooth, gy, CV_32F, 0, 1);
   cv::magnitude(gx, gy, mag);
-  const cv::Rect roi = m.face_box & cv::Rect(0, 0, bgr.cols, bgr.rows);
+  const cv::Rect roi = face_box & cv::Rect(0, 0, bgr.cols, bgr.rows);
   const double k = 2 * cv::mean(mag(roi))[0] + 1e-6;
   cv::Mat strength = to_double(mag / (mag + k));
   cv::Mat eye_grey;
   cv::GaussianBlur(grey, eye_grey, cv::Size(), std::max(0.8, 0.01 * iod));
-  eye_grey = to_double(eye_grey);
-  const Grid edge_grid(strength.ptr<double>(), 0, strength.rows, 0, strength.cols);
-  const Interp edge_interp(edge_grid);
-  const Grid grey_grid(eye_grey.ptr<double>(), 0, eye_grey.rows, 0, eye_grey.cols);
-  const Interp grey_interp(grey_grid);
+  return std::make_unique<ImageTerms>(std::move(strength), to_double(eye_grey));
+}
 
-  ceres::Problem::Options po;
-  po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
-  po.loss_function_ownership = ceres::TAKE_OWNERSHIP;
-  ceres::Problem problem(po);
-  for (int i = 0; i < nv; ++i)
-    if (free[i]) problem.AddParameterBlock(x[i].data(), 2);
-  for (int i = 0; i < nv; ++i)
-    if (free[i] && has_target[i])
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<LandmarkCost, 2, 2>(new LandmarkCost{target[i]}),
-                               new ceres::HuberLoss(kHuberIod * iod), x[i].data());
+// 3. Refinement with Ceres: landmarks (robust), the template's local shape, symmetry where
+// the photo says little, and contour vertices onto strong gradients.
+void add_shape_terms(ceres::Problem& problem, const MeshTemplate& tm, Placement& p) {
+  const int nv = int(tm.vertices.size());
   std::vector<std::set<int>> nb(nv);
   for (const Triangle& t : tm.triangles)
     for (int a = 0; a < 3; ++a)
       for (int b = 0; b < 3; ++b)
-        if (a != b && free[t.v[a]] && free[t.v[b]]) nb[t.v[a]].insert(t.v[b]);
+        if (a != b && p.free[t.v[a]] && p.free[t.v[b]]) nb[t.v[a]].insert(t.v[b]);
   for (int i = 0; i < nv; ++i) {
-    if (!free[i] || nb[i].empty()) continue;
+    if (!p.free[i] || nb[i].empty()) continue;
     cv::Point2d mean;
-    std::vector<double*> blocks{x[i].data()};
-    for (int j : nb[i]) mean += cv::Point2d(x[j][0], x[j][1]), blocks.push_back(x[j].data());
-    const cv::Point2d d = cv::Point2d(x[i][0], x[i][1]) - mean / double(nb[i].size());
+    std::vector<double*> blocks{p.x[i].data()};
+    for (int j : nb[i]) mean += cv::Point2d(p.x[j][0], p.x[j][1]), blocks.push_back(p.x[j].data());
+    const cv::Point2d d = cv::Point2d(p.x[i][0], p.x[i][1]) - mean / double(nb[i].size());
     problem.AddResidualBlock(new LaplacianCost(int(nb[i].size()), d, kLaplacian), nullptr, blocks);
   }
-  const SymmetryCost sym{place.M.inv() * iod, place.t[0], place.t[1], kSymmetry};
+  const SymmetryCost sym{p.place.M.inv() * p.iod, p.place.t[0], p.place.t[1], kSymmetry};
   for (int i = 0; i < nv; ++i) {
     const TemplateVertex& v = tm.vertices[i];
     // Only where the photo says little (forehead, cheeks): next to landmarks the face's
     // own asymmetry wins, and a symmetric pull there would fold triangles.
-    if (!free[i] || has_target[i] || v.mirror < 0) continue;
+    if (!p.free[i] || p.has_target[i] || v.mirror < 0) continue;
     auto near_landmark = [&](int j) {
       for (int q : nb[j])
-        if (has_target[q]) return true;
+        if (p.has_target[q]) return true;
       return false;
     };
     if (near_landmark(i) || near_landmark(v.mirror)) continue;
     if (v.mirror == i)
       problem.AddResidualBlock(new ceres::AutoDiffCostFunction<MidlineCost, 1, 2>(new MidlineCost{sym}), nullptr,
-                               x[i].data());
-    else if (v.mirror > i && free[v.mirror] && !has_target[v.mirror])
+                               p.x[i].data());
+    else if (v.mirror > i && p.free[v.mirror] && !p.has_target[v.mirror])
       problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SymmetryCost, 2, 2, 2>(new SymmetryCost(sym)), nullptr,
-                               x[i].data(), x[v.mirror].data());
+                               p.x[i].data(), p.x[v.mirror].data());
   }
+}
+
+void refine(const MeshTemplate& tm, const ImageTerms& image, const FitOptions& opt, Placement& p, FitDiagnostics& fit) {
+  const int nv = int(tm.vertices.size());
+  ceres::Problem::Options po;
+  po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+  po.loss_function_ownership = ceres::TAKE_OWNERSHIP;
+  ceres::Problem problem(po);
+  for (int i = 0; i < nv; ++i)
+    if (p.free[i]) problem.AddParameterBlock(p.x[i].data(), 2);
+  for (int i = 0; i < nv; ++i)
+    if (p.free[i] && p.has_target[i])
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<LandmarkCost, 2, 2>(new LandmarkCost{p.target[i]}),
+                               new ceres::HuberLoss(kHuberIod * p.iod), p.x[i].data());
+  add_shape_terms(problem, tm, p);
   if (opt.refine)
     for (int i = 0; i < nv; ++i) {
       const int l = tm.vertices[i].landmark;
       const bool contour = (l >= 0 && l <= 26) || (l >= 48 && l <= 59);  // jaw, brows, outer lips
       if (contour)
-        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<EdgeCost, 1, 2>(new EdgeCost{&edge_interp, kEdge}),
-                                 nullptr, x[i].data());
+        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<EdgeCost, 1, 2>(new EdgeCost{&image.edge, kEdge}),
+                                 nullptr, p.x[i].data());
     }
 
   ceres::Solver::Options so;
@@ -328,88 +343,93 @@ FaceModel fit_face(const cv::Mat& bgr, const Photo& photo, const LandmarkDetecto
   so.logging_type = ceres::SILENT;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
-  m.fit.initial_cost = summary.initial_cost;
-  m.fit.final_cost = summary.final_cost;
-  m.fit.ceres_iterations = int(summary.iterations.size()) - 1;
+  fit.initial_cost = summary.initial_cost;
+  fit.final_cost = summary.final_cost;
+  fit.ceres_iterations = int(summary.iterations.size()) - 1;
+}
 
-  // 4. Mesh: refined inside, rings and border placed from the refined outline.
+int vertex_of_landmark(const MeshTemplate& tm, int l) {
+  for (int i = 0; i < int(tm.vertices.size()); ++i)
+    if (tm.vertices[i].landmark == l) return i;
+  return -1;
+}
+
+// 4. The mesh: refined inside (kept in the photo), rings and border placed from the refined
+// outline. Returns the vertex positions; `clamped` says whether the photo's edge cut any.
+std::vector<cv::Point2f> build_mesh(const MeshTemplate& tm, const Placement& p, cv::Size image, FaceModel& m,
+                                    bool& clamped) {
+  const int nv = int(tm.vertices.size());
+  const double W = image.width - 1, H = image.height - 1;
+  auto clamp_in = [&](cv::Point2d q) {
+    cv::Point2d c(std::clamp(q.x, 0.0, W), std::clamp(q.y, 0.0, H));
+    if (c != q) clamped = true;
+    return c;
+  };
   std::vector<cv::Point2f> pos(nv);
   for (int i = 0; i < nv; ++i)
-    if (free[i]) pos[i] = cv::Point2f(clamp_in({x[i][0], x[i][1]}));
+    if (p.free[i]) pos[i] = cv::Point2f(clamp_in({p.x[i][0], p.x[i][1]}));
   // dlib often lets the inner lips of a closed mouth touch or cross; keep the lower lip a
   // hair below the upper one (along the face's own down axis) so no mouth triangle folds.
-  const cv::Point2d down(-sim.b / iod, sim.a / iod);
-  auto vertex_of = [&](int l) {
-    for (int i = 0; i < nv; ++i)
-      if (tm.vertices[i].landmark == l) return i;
-    return -1;
-  };
+  const cv::Point2d down(-p.sim.b / p.iod, p.sim.a / p.iod);
   for (auto [up, lo] : {std::pair{61, 67}, {62, 66}, {63, 65}}) {
-    cv::Point2f& u = pos[vertex_of(up)];
-    cv::Point2f& l = pos[vertex_of(lo)];
-    const double gap = cv::Point2d(l - u).dot(down), min_gap = 0.01 * iod;
+    cv::Point2f& u = pos[vertex_of_landmark(tm, up)];
+    cv::Point2f& l = pos[vertex_of_landmark(tm, lo)];
+    const double gap = cv::Point2d(l - u).dot(down), min_gap = 0.01 * p.iod;
     if (gap < min_gap) {
       const cv::Point2f shift(down * ((min_gap - gap) / 2));
       u -= shift, l += shift;
     }
   }
-  place_outer_vertices(tm, pos, bgr.size());
+  place_outer_vertices(tm, pos, image);
   m.mesh.template_name = tm.name;
   m.mesh.template_version = tm.version;
   m.mesh.triangles = tm.triangles;
   m.mesh.curves = tm.curves;
   for (int i = 0; i < nv; ++i) {
     const TemplateVertex& v = tm.vertices[i];
-    m.mesh.vertices.push_back({pos[i], v.role, v.fp, v.landmark, float(v.depth * iod)});
+    m.mesh.vertices.push_back({pos[i], v.role, v.fp, v.landmark, float(v.depth * p.iod)});
   }
   int folded = 0;
   for (const Triangle& t : m.mesh.triangles) folded += m.mesh.signed_area2(t) <= 0;
   if (folded)
     m.fit.warnings.push_back(std::to_string(folded) +
                              " mesh triangle(s) fold over: the face is unusual or too close to the image border");
+  return pos;
+}
 
-  // 5. Pupils as dark discs, starting from the eye centres; kept only inside the eye.
-  for (const auto& [fp, first] : {std::pair<const char*, int>{"3.5", 42}, {"3.6", 36}}) {
-    std::vector<cv::Point> eye;
-    cv::Point2d home;
-    for (int l = first; l < first + 6; ++l) {
-      const int vi = [&] {
-        for (int i = 0; i < nv; ++i)
-          if (tm.vertices[i].landmark == l) return i;
-        return -1;
-      }();
-      home += cv::Point2d(pos[vi]) / 6.0;
-      eye.emplace_back(cv::Point(pos[vi]));
-    }
-    std::array<double, 2> c{home.x, home.y};
-    if (opt.refine) {
-      ceres::Problem pp;
-      const double r = kPupilRadiusIod * iod;
-      pp.AddResidualBlock(new ceres::AutoDiffCostFunction<PupilCost, kDiscSamples, 2>(new PupilCost{&grey_interp, r}),
-                          nullptr, c.data());
-      pp.AddResidualBlock(new ceres::AutoDiffCostFunction<HomeCost, 2, 2>(new HomeCost{home, 0.3 / (0.15 * iod)}),
-                          nullptr, c.data());
-      ceres::Solver::Options eo;
-      eo.linear_solver_type = ceres::DENSE_QR;
-      eo.max_num_iterations = 20;
-      eo.logging_type = ceres::SILENT;
-      ceres::Solver::Summary es;
-      ceres::Solve(eo, &pp, &es);
-      const cv::Point2d got(c[0], c[1]);
-      if (cv::pointPolygonTest(eye, cv::Point2f(got), false) < 0 || cv::norm(got - home) > 0.12 * iod)
-        c = {home.x, home.y};
-    }
-    m.feature_points[fp] = cv::Point2f(float(c[0]), float(c[1]));
+// 5. Pupils as dark discs, starting from the eye centres; kept only inside the eye.
+cv::Point2f find_pupil(const MeshTemplate& tm, const std::vector<cv::Point2f>& pos, int first_landmark,
+                       const ImageTerms& image, double iod, bool refine) {
+  std::vector<cv::Point> eye;
+  cv::Point2d home;
+  for (int l = first_landmark; l < first_landmark + 6; ++l) {
+    const int vi = vertex_of_landmark(tm, l);
+    home += cv::Point2d(pos[vi]) / 6.0;
+    eye.emplace_back(cv::Point(pos[vi]));
   }
-  for (const MeshVertex& v : m.mesh.vertices)
-    if (v.role == VertexRole::Feature) m.feature_points[v.fp] = v.p;
-  try {
-    m.fapu = fap::compute_fapu(m.face_frame_points());
-  } catch (const std::invalid_argument& e) {
-    throw FitError(name + ": the fitted face is implausible: " + e.what());
+  std::array<double, 2> c{home.x, home.y};
+  if (refine) {
+    ceres::Problem pp;
+    const double r = kPupilRadiusIod * iod;
+    pp.AddResidualBlock(new ceres::AutoDiffCostFunction<PupilCost, kDiscSamples, 2>(new PupilCost{&image.grey, r}),
+                        nullptr, c.data());
+    pp.AddResidualBlock(new ceres::AutoDiffCostFunction<HomeCost, 2, 2>(new HomeCost{home, 0.3 / (0.15 * iod)}),
+                        nullptr, c.data());
+    ceres::Solver::Options eo;
+    eo.linear_solver_type = ceres::DENSE_QR;
+    eo.max_num_iterations = 20;
+    eo.logging_type = ceres::SILENT;
+    ceres::Solver::Summary es;
+    ceres::Solve(eo, &pp, &es);
+    const cv::Point2d got(c[0], c[1]);
+    if (cv::pointPolygonTest(eye, cv::Point2f(got), false) < 0 || cv::norm(got - home) > 0.12 * iod)
+      c = {home.x, home.y};
   }
+  return cv::Point2f(float(c[0]), float(c[1]));
+}
 
-  // 6. Quality and pose.
+// 6. Quality and pose, and the warnings a photo that is not frontal or not neutral gets.
+void assess_fit(FaceModel& m) {
   double ss = 0;
   for (const MeshVertex& v : m.mesh.vertices)
     if (v.landmark >= 0) {
@@ -448,6 +468,45 @@ FaceModel fit_face(const cv::Mat& bgr, const Photo& photo, const LandmarkDetecto
   }
   const double mw = cv::norm(L(54) - L(48)) / m.fit.iod_px;
   if (mw > 1.05) warn("the mouth is wide (%.2f IOD, smiling?): the photo should be neutral", mw);
+}
+
+}  // namespace
+
+FaceModel fit_face(const cv::Mat& bgr, const Photo& photo, const LandmarkDetector& detector, const FitOptions& opt) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::string name = photo.path.string();
+  if (bgr.empty() || bgr.type() != CV_8UC3) throw FitError(name + ": expected an 8-bit colour image");
+  if (std::min(bgr.cols, bgr.rows) < 48)
+    throw FitError(name + ": the image is too small (" + std::to_string(bgr.cols) + "x" + std::to_string(bgr.rows) +
+                   "); a face needs at least about 80x80 pixels");
+  const MeshTemplate& tm = mesh_template();
+
+  const std::vector<DetectedFace> faces = detector.detect(bgr);
+  const size_t pick = pick_face(faces, name, opt);
+  FaceModel m;
+  m.photo = photo;
+  m.photo.width = bgr.cols, m.photo.height = bgr.rows;
+  m.face_box = faces[pick].box;
+  m.landmarks = opt.stable_landmarks ? detector.stable_landmarks(bgr, m.face_box)
+                                     : detector.landmarks(bgr, m.face_box);
+
+  Placement placement = place_template(tm, m.landmarks);
+  const std::unique_ptr<ImageTerms> image = image_terms(bgr, m.face_box, placement.iod);
+  refine(tm, *image, opt, placement, m.fit);
+  bool clamped = false;
+  const std::vector<cv::Point2f> pos = build_mesh(tm, placement, bgr.size(), m, clamped);
+
+  for (const auto& [fp, first] : {std::pair<const char*, int>{"3.5", 42}, {"3.6", 36}})
+    m.feature_points[fp] = find_pupil(tm, pos, first, *image, placement.iod, opt.refine);
+  for (const MeshVertex& v : m.mesh.vertices)
+    if (v.role == VertexRole::Feature) m.feature_points[v.fp] = v.p;
+  try {
+    m.fapu = fap::compute_fapu(m.face_frame_points());
+  } catch (const std::invalid_argument& e) {
+    throw FitError(name + ": the fitted face is implausible: " + e.what());
+  }
+
+  assess_fit(m);
   if (clamped) m.fit.warnings.push_back("the face reaches the image border: the forehead or outline was cut at the edge");
   m.fit.seconds = seconds_since(t0);
   return m;
