@@ -5,6 +5,9 @@
 #include <opencv2/video/tracking.hpp>
 #include <stdexcept>
 
+#include "render/bilinear.h"
+#include "render/tps.h"
+
 namespace feri {
 
 cv::Matx23d canonical_transform(const FeatureCurves& ref, cv::Size size, int margin) {
@@ -24,8 +27,7 @@ constexpr int kControlSamples[7] = {32, 12, 12, 12, 12, 12, 16};
 constexpr float kKernelScale = 0.01f;  // canonical pixels to kernel units (conditioning)
 
 float tps_kernel(cv::Point2f a, cv::Point2f b) {
-  const float dx = (a.x - b.x) * kKernelScale, dy = (a.y - b.y) * kKernelScale, r2 = dx * dx + dy * dy;
-  return r2 > 0 ? 0.5f * r2 * std::log(r2) : 0.0f;
+  return render::tps_kernel((a.x - b.x) * kKernelScale, (a.y - b.y) * kKernelScale);
 }
 
 std::vector<cv::Point2f> control_points(const FeatureCurves& c) {
@@ -187,8 +189,8 @@ void RatioExtractor::align(const FeatureCurves& curves, const cv::Mat& gray, con
     for (int y = 0; y < cs.height; ++y)
       for (int x = 0; x < cs.width; ++x) {
         const float ux = float(x) + fx.at<float>(y, x), uy = float(y) + fy.at<float>(y, x);
-        qx.at<float>(y, x) = ux + sample_bilinear(dx, ux, uy);
-        qy.at<float>(y, x) = uy + sample_bilinear(dy, ux, uy);
+        qx.at<float>(y, x) = ux + render::sample_bilinear(dx, ux, uy);
+        qy.at<float>(y, x) = uy + render::sample_bilinear(dy, ux, uy);
       }
   };
   place();

@@ -73,25 +73,6 @@ cv::Matx23d compose(const cv::Matx23d& second, const cv::Matx23d& first);  // se
 cv::Point2f apply(const cv::Matx23d& m, cv::Point2f p);
 cv::Matx23d invert(const cv::Matx23d& m);  // the inverse affine map
 
-// Bilinear sample of a CV_32F image, coordinates clamped to the image.
-inline float sample_bilinear(const cv::Mat& img, float u, float v) {
-  const float mu = float(img.cols - 1), mv = float(img.rows - 1);
-  u = u < 0 ? 0 : (u > mu ? mu : u);
-  v = v < 0 ? 0 : (v > mv ? mv : v);
-  int x0 = int(u), y0 = int(v);
-  if (x0 >= img.cols - 1) x0 = img.cols - 2;
-  if (y0 >= img.rows - 1) y0 = img.rows - 2;
-  if (x0 < 0) x0 = 0;
-  if (y0 < 0) y0 = 0;
-  const float fx = u - float(x0), fy = v - float(y0);
-  const float* r0 = img.ptr<float>(y0);
-  const float* r1 = img.ptr<float>(std::min(y0 + 1, img.rows - 1));
-  const int x1 = std::min(x0 + 1, img.cols - 1);
-  const float a = r0[x0] + fx * (r0[x1] - r0[x0]);
-  const float b = r1[x0] + fx * (r1[x1] - r1[x0]);
-  return a + fy * (b - a);
-}
-
 class RatioExtractor {
  public:
   // The reference (neutral) frame: its BGR image, its seven curves and its mesh vertices

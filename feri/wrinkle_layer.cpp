@@ -1,5 +1,6 @@
 #include "feri/wrinkle_layer.h"
 
+#include "render/bilinear.h"
 #include "render/task_pool.h"
 
 #include <algorithm>
@@ -22,7 +23,7 @@ namespace {
 
 constexpr int kMaskSamples = MaskOptions{}.samples;
 
-// sample_bilinear (ratio_image.h) for a point that needs no clamping: the same arithmetic.
+// render::sample_bilinear (render/bilinear.h) for a point that needs no clamping: the same arithmetic.
 inline float bilinear_inside(const float* r0, size_t stride, float u, float v) {
   const int xi = int(u), yi = int(v);
   const float fx = u - float(xi), fy = v - float(yi);
@@ -384,7 +385,7 @@ void WrinkleLayer::apply_to_photo(const cv::Mat& photo, cv::Mat& source, const f
 #if defined(FERI_AVX2)
       if (avx2_) i = photo_run_avx2(p, q, run->count, r0, R.cols, R.rows, u, v);
 #endif
-      for (; i < run->count; ++i) multiply_pixel(p + 3 * i, q + 3 * i, sample_bilinear(R, u[i], v[i]));
+      for (; i < run->count; ++i) multiply_pixel(p + 3 * i, q + 3 * i, render::sample_bilinear(R, u[i], v[i]));
     }
   });
 }
@@ -433,7 +434,7 @@ void WrinkleLayer::multiply(cv::Mat& bgr, const std::vector<cv::Point2f>& deform
           if (w[x]) multiply_pixel(px + 3 * x, px + 3 * x, bilinear_inside(r0, stride, u + float(x - x0) * du, v + float(x - x0) * dv));
       } else {
         for (; x < x1; ++x)
-          if (w[x]) multiply_pixel(px + 3 * x, px + 3 * x, sample_bilinear(R, u + float(x - x0) * du, v + float(x - x0) * dv));
+          if (w[x]) multiply_pixel(px + 3 * x, px + 3 * x, render::sample_bilinear(R, u + float(x - x0) * du, v + float(x - x0) * dv));
       }
     });
   }

@@ -6,24 +6,11 @@
 #include <opencv2/imgproc.hpp>
 #include <utility>
 
+#include "render/bilinear.h"
 #include "render/similarity.h"
 
 namespace feri::render {
 namespace {
-
-cv::Vec3b sample(const cv::Mat& img, float x, float y) {
-  x = std::clamp(x, 0.f, float(img.cols - 1));
-  y = std::clamp(y, 0.f, float(img.rows - 1));
-  int x0 = int(x), y0 = int(y);
-  int x1 = std::min(x0 + 1, img.cols - 1), y1 = std::min(y0 + 1, img.rows - 1);
-  float fx = x - x0, fy = y - y0;
-  const cv::Vec3b &a = img.at<cv::Vec3b>(y0, x0), &b = img.at<cv::Vec3b>(y0, x1);
-  const cv::Vec3b &c = img.at<cv::Vec3b>(y1, x0), &d = img.at<cv::Vec3b>(y1, x1);
-  cv::Vec3b o;
-  for (int k = 0; k < 3; ++k)
-    o[k] = cv::saturate_cast<uchar>((a[k] * (1 - fx) + b[k] * fx) * (1 - fy) + (c[k] * (1 - fx) + d[k] * fx) * fy);
-  return o;
-}
 
 // The union of triangles (at `pts`) as a mask over `box`, `scale` mask pixels to a pixel
 // each way; false when the box is empty.
@@ -272,16 +259,16 @@ void Compositor::composite_eye(const Eye& e, const std::vector<cv::Point2f>& def
       if (!m[x]) continue;
       cv::Point2f q(float(x + box.x) - t.x, float(y + box.y) - t.y);  // in the photo
       if (!turned) {
-        o[x] = sample(photo_, q.x, q.y);
+        o[x] = cv::Vec3b(sample_bilinear<cv::Vec3b>(photo_, q.x, q.y));
         continue;
       }
       cv::Point2f dn = q - (e.pupil + shift), d0 = q - e.pupil;
       if (dn.dot(dn) < r2)
-        o[x] = sample(photo_, q.x - shift.x, q.y - shift.y);  // the turned iris
+        o[x] = cv::Vec3b(sample_bilinear<cv::Vec3b>(photo_, q.x - shift.x, q.y - shift.y));  // the turned iris
       else if (d0.dot(d0) < r2)  // where the iris was
         o[x] = cv::Vec3b(cv::Vec3f(e.sclera) * (0.6f + 0.4f * std::min(1.f, to_lid.at<float>(y, x) / shade_span)));
       else
-        o[x] = sample(photo_, q.x, q.y);
+        o[x] = cv::Vec3b(sample_bilinear<cv::Vec3b>(photo_, q.x, q.y));
     }
   }
 }

@@ -1,6 +1,7 @@
 #include "render/deform.h"
 
 #include "render/mesh_template.h"
+#include "render/tps.h"
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -8,12 +9,6 @@
 
 namespace feri::render {
 namespace {
-
-// The thin-plate kernel r^2 log r (0 at r = 0).
-double tps_kernel(double dx, double dy) {
-  double r2 = dx * dx + dy * dy;
-  return r2 > 0 ? 0.5 * r2 * std::log(r2) : 0.0;
-}
 
 bool is_rotation(int fap) { return fap >= 48 && fap <= 50; }
 

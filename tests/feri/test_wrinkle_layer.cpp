@@ -16,6 +16,7 @@
 #include "feri/svr.h"
 #include "feri/wrinkle_layer.h"
 #include "feri/wrinkle_model.h"
+#include "render/bilinear.h"
 #include "render/composite.h"
 #include "render/data.h"
 #include "render/default_face.h"
@@ -72,7 +73,7 @@ void reference_apply(const WrinkleModel& m, const render::FaceModel& face, const
   const cv::Mat w = target_w(face, d, bgr.size());
   for_each_mapped_pixel(d, m.mesh, m.triangles, {0, 0, bgr.cols, bgr.rows}, [&](int x, int y, float u, float v) {
     if (!w.at<uchar>(y, x)) return;
-    const float r = sample_bilinear(R, u, v);
+    const float r = feri::render::sample_bilinear(R, u, v);
     cv::Vec3b& px = bgr.at<cv::Vec3b>(y, x);
     for (int ch = 0; ch < 3; ++ch) px[ch] = cv::saturate_cast<uchar>(float(px[ch]) * r);
   });

@@ -1,3 +1,4 @@
+#include "render/bilinear.h"
 #include "render/data.h"
 #include "render/warp.h"
 #include "tests/render/test_mesh.h"
@@ -125,6 +126,30 @@ TEST(Warp, RotationAgreesWithWarpAffineUpToSampleQuantisation) {
   cv::Mat big = diff.reshape(1) > 1;
   EXPECT_LT(cv::countNonZero(big), int(img.total() / 1000));
   EXPECT_LE(max_abs_diff(out, ref), 12);
+}
+
+TEST(Warp, AgreesWithTheSharedBilinearSampler) {
+  // Scaled by 2 about a source offset on the 1/32 grid: every source point is on the
+  // warper's grid, so its fixed-point weights and render::sample_bilinear differ by rounding.
+  cv::Mat img = photo();
+  auto mesh = feri::test::delaunay_mesh(img.size());
+  const cv::Point2f t(10.15625f, 20.28125f);  // source = dst / 2 + t
+  std::vector<cv::Point2f> dst;
+  for (const cv::Point2f& p : mesh.pts) dst.push_back((p - t) * 2.f);
+  Warper w(2);
+  cv::Mat out;
+  w.warp(img, mesh.pts, dst, mesh.tris, out);
+  const cv::Mat own = feri::render::coverage(dst, mesh.tris, img.size());
+  int compared = 0, worst = 0;
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) {
+      if (!own.at<uchar>(y, x)) continue;
+      const cv::Vec3b ref(feri::render::sample_bilinear<cv::Vec3b>(img, x / 2.f + t.x, y / 2.f + t.y));
+      for (int k = 0; k < 3; ++k) worst = std::max(worst, std::abs(int(out.at<cv::Vec3b>(y, x)[k]) - int(ref[k])));
+      ++compared;
+    }
+  EXPECT_GT(compared, int(img.total() / 2));
+  EXPECT_LE(worst, 1);
 }
 
 TEST(Warp, SingleTriangleMatchesWarpAffine) {
