@@ -12,6 +12,10 @@ add_custom_command(OUTPUT ${gen}/visemes_expressions.inc
   COMMAND ${CMAKE_COMMAND} -DIN=${spec}/visemes-expressions.tsv -DOUT=${gen}/visemes_expressions.inc -DFIELDS=4 -P ${PROJECT_SOURCE_DIR}/cmake/gen_string_table.cmake
   DEPENDS ${spec}/visemes-expressions.tsv ${PROJECT_SOURCE_DIR}/cmake/gen_string_table.cmake)
 
+add_custom_command(OUTPUT ${gen}/fap_groups.inc
+  COMMAND ${CMAKE_COMMAND} -DIN=${spec}/fap-groups.tsv -DOUT=${gen}/fap_groups.inc -DFIELDS=3 -P ${PROJECT_SOURCE_DIR}/cmake/gen_string_table.cmake
+  DEPENDS ${spec}/fap-groups.tsv ${PROJECT_SOURCE_DIR}/cmake/gen_string_table.cmake)
+
 add_custom_command(OUTPUT ${gen}/recipes.inc
   COMMAND ${CMAKE_COMMAND} -DIN=${spec}/recipes.tsv -DOUT=${gen}/recipes.inc -DFIELDS=5 -P ${PROJECT_SOURCE_DIR}/cmake/gen_string_table.cmake
   DEPENDS ${spec}/recipes.tsv ${PROJECT_SOURCE_DIR}/cmake/gen_string_table.cmake)
@@ -22,6 +26,6 @@ add_custom_command(OUTPUT ${gen}/fap_influence.inc
 
 add_library(fap STATIC
   table.cpp fapu.cpp rate.cpp format.cpp reader.cpp writer.cpp resolver.cpp encoder.cpp recipes.cpp
-  ${gen}/fap_table.inc ${gen}/recipes.inc ${gen}/fap_influence.inc ${gen}/feature_points.inc ${gen}/visemes_expressions.inc)
+  ${gen}/fap_table.inc ${gen}/fap_groups.inc ${gen}/recipes.inc ${gen}/fap_influence.inc ${gen}/feature_points.inc ${gen}/visemes_expressions.inc)
 target_include_directories(fap PUBLIC ${PROJECT_SOURCE_DIR} PRIVATE ${gen})
 target_link_libraries(fap PRIVATE feri_warnings)

@@ -48,6 +48,19 @@ const FapInfo& fap_info(int number);  // throws std::out_of_range outside 1..68
 int find_fap(std::string_view name_or_number);  // 0 when unknown
 const char* unit_name(Unit u);  // "MNS", ...
 
+// The FAP groups (spec/fap-groups.tsv), their FAPs read from the table's group column.
+constexpr int kNumGroups = 10;
+constexpr int kJawGroup = 2, kEyesGroup = 3, kEyebrowsGroup = 4, kTongueGroup = 6, kHeadGroup = 7, kEarsGroup = 10;
+struct FapGroup {
+  int number;               // 1..10, as FapInfo::group
+  const char* name;         // "head"
+  const char* description;  // "head rotation"
+  int first, last;          // its FAPs (consecutive): head 48..50
+  bool has(int fap) const { return fap >= first && fap <= last; }
+};
+std::span<const FapGroup, kNumGroups> fap_groups();
+const FapGroup& fap_group(int number);  // throws std::out_of_range outside 1..10
+
 // Viseme and expression names (spec/visemes-expressions.md).
 constexpr int kNumVisemes = 15;
 constexpr int kNumExpressions = 7;
@@ -200,7 +213,14 @@ Stream read_stream_from_memory(std::string_view text, std::string display_name, 
 // Masked-out FAPs: resolving frames to full values (spec/fap-format.md, "Policies")
 
 enum class Policy { Hold, Zero, Interpolate };
-Policy parse_policy(std::string_view name);  // "hold" | "zero" | "interpolate"; throws
+// The policies by name, in the order tools list them (fap/format.cpp).
+struct PolicyInfo {
+  Policy policy;
+  const char* name;     // "hold"
+  const char* summary;  // "last value"
+};
+std::span<const PolicyInfo> policy_table();
+Policy parse_policy(std::string_view name);  // a policy_table() name; throws std::invalid_argument
 const char* policy_name(Policy p);
 
 // Stateful over a stream: feed frames in order. Masks in the input are kept as they are;
@@ -242,7 +262,14 @@ enum class Dialect {
   Xface,      // what the Xface toolkit loads: integer values, 68 flags
   Greta,      // what GRETA loads: integer values, 69 flags (69th 0), no FAP 1/2
 };
-Dialect parse_dialect(std::string_view name);  // throws std::invalid_argument
+// The dialects by name, in the order tools list them (fap/format.cpp).
+struct DialectInfo {
+  Dialect dialect;
+  const char* name;     // "xface"
+  const char* summary;  // "integers"
+};
+std::span<const DialectInfo> dialect_table();
+Dialect parse_dialect(std::string_view name);  // a dialect_table() name; throws std::invalid_argument
 const char* dialect_name(Dialect d);
 
 // Writes to a C stdio stream with its own large buffer. Frame numbers are renumbered from 0.

@@ -2,6 +2,9 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <span>
+#include <stdexcept>
+#include <string>
 
 #include "fap/fap.h"
 
@@ -33,35 +36,56 @@ std::string Diagnostic::str(bool error) const {
 
 ParseError::ParseError(Diagnostic d) : std::runtime_error(d.str(true)), d_(std::move(d)) {}
 
+namespace {
+
+constexpr PolicyInfo kPolicies[] = {
+    {Policy::Hold, "hold", "last value"},
+    {Policy::Zero, "zero", "as Xface/GRETA"},
+    {Policy::Interpolate, "interpolate", "from the symmetric FAP"},
+};
+constexpr DialectInfo kDialects[] = {
+    {Dialect::Canonical, "canonical", "2.1"},
+    {Dialect::Xface, "xface", "integers"},
+    {Dialect::Greta, "greta", "integers, 69 flags, no FAP 1/2"},
+};
+
+// "a, b or c": the table's names for an error message.
+template <typename Info>
+std::string expected_names(std::span<const Info> table) {
+  std::string s;
+  for (size_t i = 0; i < table.size(); ++i)
+    s.append(i == 0 ? "" : i + 1 == table.size() ? " or " : ", ").append(table[i].name);
+  return s;
+}
+
+}  // namespace
+
+std::span<const PolicyInfo> policy_table() { return kPolicies; }
+std::span<const DialectInfo> dialect_table() { return kDialects; }
+
 Policy parse_policy(std::string_view n) {
-  if (n == "hold") return Policy::Hold;
-  if (n == "zero") return Policy::Zero;
-  if (n == "interpolate") return Policy::Interpolate;
-  throw std::invalid_argument("unknown policy '" + std::string(n) + "' (expected hold, zero or interpolate)");
+  for (const PolicyInfo& p : kPolicies)
+    if (n == p.name) return p.policy;
+  throw std::invalid_argument("unknown policy '" + std::string(n) + "' (expected " + expected_names(policy_table()) +
+                              ")");
 }
 
 const char* policy_name(Policy p) {
-  switch (p) {
-    case Policy::Hold: return "hold";
-    case Policy::Zero: return "zero";
-    case Policy::Interpolate: return "interpolate";
-  }
+  for (const PolicyInfo& i : kPolicies)
+    if (i.policy == p) return i.name;
   return "?";
 }
 
 Dialect parse_dialect(std::string_view n) {
-  if (n == "canonical") return Dialect::Canonical;
-  if (n == "xface") return Dialect::Xface;
-  if (n == "greta") return Dialect::Greta;
-  throw std::invalid_argument("unknown dialect '" + std::string(n) + "' (expected canonical, xface or greta)");
+  for (const DialectInfo& d : kDialects)
+    if (n == d.name) return d.dialect;
+  throw std::invalid_argument("unknown dialect '" + std::string(n) + "' (expected " + expected_names(dialect_table()) +
+                              ")");
 }
 
 const char* dialect_name(Dialect d) {
-  switch (d) {
-    case Dialect::Canonical: return "canonical";
-    case Dialect::Xface: return "xface";
-    case Dialect::Greta: return "greta";
-  }
+  for (const DialectInfo& i : kDialects)
+    if (i.dialect == d) return i.name;
   return "?";
 }
 

@@ -1,5 +1,8 @@
 // The FAP, feature-point, viseme and expression tables, generated from spec/*.tsv.
+#include <array>
 #include <charconv>
+#include <iterator>
+#include <stdexcept>
 #include <cstdlib>
 #include <string>
 #include <vector>
@@ -12,6 +15,35 @@ namespace {
 constexpr FapInfo kFaps[kNumFaps] = {
 #include "fap_table.inc"
 };
+
+struct GroupRow {
+  const char *number, *name, *description;
+};
+constexpr GroupRow kGroupRows[] = {
+#include "fap_groups.inc"
+};
+static_assert(std::size(kGroupRows) == kNumGroups, "spec/fap-groups.tsv: expected 10 groups");
+
+// Each group's name and FAP range, the range from the FAP table's group column.
+struct Groups {
+  std::array<FapGroup, kNumGroups> g;
+  Groups() {
+    for (int i = 0; i < kNumGroups; ++i) {
+      if (std::atoi(kGroupRows[i].number) != i + 1) throw std::logic_error("spec/fap-groups.tsv: groups out of order");
+      g[size_t(i)] = {i + 1, kGroupRows[i].name, kGroupRows[i].description, 0, -1};
+    }
+    for (const FapInfo& f : kFaps) {
+      FapGroup& x = g[size_t(f.group - 1)];
+      if (x.first == 0) x.first = f.number;
+      if (f.number != x.last + 1 && x.last >= 0) throw std::logic_error("spec/faps.tsv: a group's FAPs are not consecutive");
+      x.last = f.number;
+    }
+  }
+};
+const Groups& groups() {
+  static const Groups table;
+  return table;
+}
 
 struct NameRow {
   const char *kind, *number, *name, *description;
@@ -79,6 +111,14 @@ const char* unit_name(Unit u) {
     case Unit::None: break;
   }
   return "-";
+}
+
+std::span<const FapGroup, kNumGroups> fap_groups() { return groups().g; }
+
+const FapGroup& fap_group(int number) {
+  if (number < 1 || number > kNumGroups)
+    throw std::out_of_range("FAP group " + std::to_string(number) + " is not in 1..10");
+  return groups().g[size_t(number - 1)];
 }
 
 std::span<const Influence> fap_influences(int number) {

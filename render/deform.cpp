@@ -10,15 +10,18 @@
 namespace feri::render {
 namespace {
 
-bool is_rotation(int fap) { return fap >= 48 && fap <= 50; }
+bool is_rotation(int fap) { return fap::fap_info(fap).group == fap::kHeadGroup; }
 
 constexpr float kRingHeadWeight = 0.7f;  // how much of a head rotation the first ring follows (the second: half)
 
 }  // namespace
 
 bool Deformer::ignored(int fap) {
-  return (fap >= 43 && fap <= 47) || fap >= 65 || fap == 14 || fap == 16 || fap == 17 || fap == 27 || fap == 28 ||
-         fap == 29 || fap == 30;
+  // The mesh is a frontal picture: no tongue or ears in it, no depth to push along (the
+  // thrusts, axis z) and no pupil size (the dilations, IRISD scalings along no axis).
+  const fap::FapInfo& f = fap::fap_info(fap);
+  return f.group == fap::kTongueGroup || f.group == fap::kEarsGroup || f.axis == fap::Axis::Z ||
+         (f.unit == fap::Unit::IRISD && f.axis == fap::Axis::None);
 }
 
 Deformer::Deformer(const FaceModel& face) {
@@ -134,7 +137,7 @@ void Deformer::hold_canthal_skin(const FaceModel& face) {
   auto line_y = [&](float x) { return a.y + (b.y - a.y) * (x - a.x) / (b.x - a.x); };
   std::vector<char> brow(rest_.size(), 0);  // the vertices the eyebrow FAPs (group 4) move
   for (int k = 3; k <= fap::kNumFaps; ++k)
-    if (fap::fap_info(k).group == 4)
+    if (fap::fap_info(k).group == fap::kEyebrowsGroup)
       for (const Move& mv : moves_[k]) brow[size_t(mv.vertex)] = 1;
   double height = 0;
   int nb = 0;
@@ -185,7 +188,9 @@ void Deformer::deform(const fap::Frame& f, std::vector<cv::Point2f>& out) const 
   // Head rotation about the pivot (angles in radians; FAP directions from spec/faps.tsv:
   // pitch positive down, yaw positive to the face's left = the image's right, roll positive
   // to the face's right = counter-clockwise on screen).
-  const double pitch = f.value(48) * fap::Fapu::au, yaw = f.value(49) * fap::Fapu::au, roll = f.value(50) * fap::Fapu::au;
+  const fap::FapGroup& head = fap::fap_group(fap::kHeadGroup);  // head_pitch, head_yaw, head_roll
+  const double pitch = f.value(head.first) * fap::Fapu::au, yaw = f.value(head.first + 1) * fap::Fapu::au,
+               roll = f.value(head.first + 2) * fap::Fapu::au;
   if (pitch == 0 && yaw == 0 && roll == 0) return;
   const float cy = float(std::cos(yaw)), sy = float(std::sin(yaw));
   const float cp = float(std::cos(pitch)), sp = float(std::sin(pitch));

@@ -6,7 +6,7 @@
 // rings outside the face outline. Passive vertices follow by a thin-plate spline through
 // those vertices' displacements, precomputed per face, so a frame costs one matrix-vector
 // product; the brows' share of it fades out towards the eye corners' level (the canthal
-// tendons hold the skin there). Head rotation (FAPs 48-50) turns every vertex about the
+// tendons hold the skin there). Head rotation (the head group, FAPs 48-50) turns every vertex about the
 // head pivot, roll in the image plane and yaw/pitch through the vertex depths (weak
 // perspective), faded to zero towards the fixed border by the same spline.
 #pragma once

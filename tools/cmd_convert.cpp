@@ -28,12 +28,11 @@ Action setup_convert(CLI::App& app) {
   auto o = std::make_shared<Opts>();
   app.add_option("input", o->in, "FAP file ('-' reads standard input)")->required();
   app.add_option("-o,--output", o->out, "Output FAP file ('-' writes standard output)")->required();
-  app.add_option("--dialect", o->dialect, "canonical (2.1), xface (integers) or greta (integers, 69 flags, no FAP 1/2)")
-      ->check(CLI::IsMember({"canonical", "xface", "greta"}));
+  app.add_option("--dialect", o->dialect, choice_help(fap::dialect_table()))
+      ->check(CLI::IsMember(choice_names(fap::dialect_table())));
   app.add_option("--policy", o->policy,
-                 "Fill masked-out FAPs: hold (last value), zero (as Xface/GRETA), interpolate (from the symmetric FAP); "
-                 "default: keep the masks as they are")
-      ->check(CLI::IsMember({"hold", "zero", "interpolate"}));
+                 "Fill masked-out FAPs: " + choice_help(fap::policy_table()) + "; default: keep the masks as they are")
+      ->check(CLI::IsMember(choice_names(fap::policy_table())));
   app.add_option("--fps", o->fps, "Resample to this frame rate (25, 29.97, 30000/1001), interpolating between frames");
   app.add_flag("--strict", o->strict, "Treat every tolerated deviation as an error");
   return [o] {

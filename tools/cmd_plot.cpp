@@ -46,8 +46,9 @@ Action setup_plot(CLI::App& app) {
   app.add_option("file", o->in, "FAP file ('-' reads standard input)")->required();
   app.add_option("-o,--output", o->out, "PNG picture to write")->required();
   app.add_option("--faps", o->faps, "FAPs to draw, by number or name (3,4,open_jaw; 1 and 2 draw the viseme blend and expression intensity); default: those that move, up to 16");
-  app.add_option("--policy", o->policy, "How frames that do not transmit a FAP are drawn: hold, zero, interpolate")
-      ->check(CLI::IsMember({"hold", "zero", "interpolate"}));
+  app.add_option("--policy", o->policy,
+                 "How frames that do not transmit a FAP are drawn: " + choice_help(fap::policy_table()) + "; default hold")
+      ->check(CLI::IsMember(choice_names(fap::policy_table())));
   return [o] {
     fap::Reader r = open_fap(o->in);
     fap::Resolver resolver(fap::parse_policy(o->policy));

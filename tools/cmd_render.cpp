@@ -116,8 +116,9 @@ Action setup_render(CLI::App& app) {
       ->required();
   app.add_option("--face", a->faces, "Face model JSON from `feri fit` (repeat for several faces side by side)");
   app.add_option("--photo", a->photos, "A photo to fit and animate (repeatable)");
-  app.add_option("--policy", a->policy, "FAPs a frame does not transmit: hold (default), zero, interpolate")
-      ->check(CLI::IsMember({"hold", "zero", "interpolate"}));
+  app.add_option("--policy", a->policy,
+                 "FAPs a frame does not transmit: " + choice_help(fap::policy_table()) + "; default hold")
+      ->check(CLI::IsMember(choice_names(fap::policy_table())));
   app.add_option("--kind", a->kind, "Output kind when the extension does not say: h264, ffv1, png, exr");
   app.add_option("--crf", a->crf, "H.264 constant rate factor (0 lossless .. 51)")->check(CLI::Range(0, 51));
   app.add_option("--preset", a->preset, "x264 preset (ultrafast .. placebo)");

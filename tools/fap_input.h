@@ -1,7 +1,10 @@
-// Shared by the FAP-file commands: opening a file or stdin with lenient/strict options.
+// Shared by the FAP-file commands: opening a file or stdin with lenient/strict options, and
+// the choices of --policy and --dialect, read from fap's tables.
 #pragma once
 
+#include <span>
 #include <string>
+#include <vector>
 
 #include "fap/fap.h"
 
@@ -11,6 +14,22 @@ inline fap::Reader open_fap(const std::string& path, bool strict = false) {
   fap::ReadOptions o;
   o.strict = strict;
   return fap::Reader::open(path, o);
+}
+
+// The names of fap::policy_table() or fap::dialect_table(), for CLI::IsMember.
+template <typename Info>
+std::vector<std::string> choice_names(std::span<const Info> table) {
+  std::vector<std::string> names;
+  for (const Info& i : table) names.emplace_back(i.name);
+  return names;
+}
+
+// "hold (last value), zero (as Xface/GRETA), ...": the choices for an option's help.
+template <typename Info>
+std::string choice_help(std::span<const Info> table) {
+  std::string s;
+  for (const Info& i : table) s.append(s.empty() ? "" : ", ").append(i.name).append(" (").append(i.summary).append(")");
+  return s;
 }
 
 }  // namespace feri::tools

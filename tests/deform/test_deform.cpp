@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <optional>
+#include <set>
 #include <opencv2/imgproc.hpp>
 
 #include "render/composite.h"
@@ -57,6 +58,13 @@ int vertex(const char* fp) {
 }
 
 }  // namespace
+
+TEST(Deform, IgnoredFapsAreTongueEarsThrustsAndPupils) {
+  std::set<int> ignored;
+  for (int n = 1; n <= fap::kNumFaps; ++n)
+    if (Deformer::ignored(n)) ignored.insert(n);
+  EXPECT_EQ(ignored, (std::set<int>{14, 16, 17, 27, 28, 29, 30, 43, 44, 45, 46, 47, 65, 66, 67, 68}));
+}
 
 TEST(Deform, NeutralFrameLeavesEveryVertexInPlace) {
   Deformer d(face());

@@ -112,3 +112,17 @@ TEST(Resolver, PolicyNames) {
   EXPECT_THROW(fap::parse_policy("mirror"), std::invalid_argument);
   EXPECT_EQ(fap::Resolver().resolve(frame(0, {})).value(3), 0);  // default policy: hold
 }
+
+TEST(Resolver, PolicyTableNamesEveryPolicyOnce) {
+  ASSERT_EQ(fap::policy_table().size(), 3u);
+  for (const fap::PolicyInfo& p : fap::policy_table()) {
+    EXPECT_EQ(fap::parse_policy(p.name), p.policy);
+    EXPECT_STREQ(fap::policy_name(p.policy), p.name);
+    EXPECT_STRNE(p.summary, "");
+  }
+  try {
+    fap::parse_policy("mirror");
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "unknown policy 'mirror' (expected hold, zero or interpolate)");
+  }
+}

@@ -93,6 +93,38 @@ TEST(Table, GroupsFollowTheStandard) {
   for (const auto& f : fap::fap_table()) EXPECT_EQ(f.group, group_of(f.number)) << f.number;
 }
 
+TEST(Table, GroupTableHasEachGroupsConsecutiveFaps) {
+  // The reference's intra plane: groups start at FAPs 1, 3, 19, 31, 39, 43, 48, 51, 61, 65.
+  const int first[] = {1, 3, 19, 31, 39, 43, 48, 51, 61, 65}, size[] = {2, 16, 12, 8, 4, 5, 3, 10, 4, 4};
+  ASSERT_EQ(fap::fap_groups().size(), 10u);
+  for (int g = 1; g <= fap::kNumGroups; ++g) {
+    const fap::FapGroup& x = fap::fap_group(g);
+    EXPECT_EQ(&x, &fap::fap_groups()[size_t(g - 1)]);
+    EXPECT_EQ(x.number, g);
+    EXPECT_EQ(x.first, first[g - 1]) << g;
+    EXPECT_EQ(x.last - x.first + 1, size[g - 1]) << g;
+    for (int n = x.first; n <= x.last; ++n) EXPECT_EQ(fap::fap_info(n).group, g) << n;
+  }
+  EXPECT_THROW(fap::fap_group(0), std::out_of_range);
+  EXPECT_THROW(fap::fap_group(11), std::out_of_range);
+}
+
+TEST(Table, NamedGroupsAreTheOnesTheirNamesSay) {
+  EXPECT_STREQ(fap::fap_group(fap::kJawGroup).name, "jaw");
+  EXPECT_STREQ(fap::fap_group(fap::kEyesGroup).name, "eyes");
+  EXPECT_STREQ(fap::fap_group(fap::kEyebrowsGroup).name, "eyebrows");
+  EXPECT_STREQ(fap::fap_group(fap::kTongueGroup).name, "tongue");
+  EXPECT_STREQ(fap::fap_group(fap::kEarsGroup).name, "ears");
+  const fap::FapGroup& head = fap::fap_group(fap::kHeadGroup);
+  EXPECT_STREQ(head.name, "head");
+  // The renderer reads the head group as pitch, yaw, roll.
+  EXPECT_STREQ(fap::fap_info(head.first).name, "head_pitch");
+  EXPECT_STREQ(fap::fap_info(head.first + 1).name, "head_yaw");
+  EXPECT_STREQ(fap::fap_info(head.first + 2).name, "head_roll");
+  EXPECT_TRUE(head.has(49));
+  EXPECT_FALSE(head.has(51));
+}
+
 TEST(Table, AxisAndSignMatchTheDirection) {
   // The face frame: x to the face's left, y up, z forward.
   for (const auto& f : fap::fap_table()) {

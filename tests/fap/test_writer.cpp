@@ -235,6 +235,16 @@ TEST(Writer, DialectNames) {
   for (auto d : {fap::Dialect::Canonical, fap::Dialect::Xface, fap::Dialect::Greta})
     EXPECT_EQ(fap::parse_dialect(fap::dialect_name(d)), d);
   EXPECT_THROW(fap::parse_dialect("mpeg"), std::invalid_argument);
+  ASSERT_EQ(fap::dialect_table().size(), 3u);
+  for (const fap::DialectInfo& d : fap::dialect_table()) {
+    EXPECT_EQ(fap::parse_dialect(d.name), d.dialect);
+    EXPECT_STREQ(fap::dialect_name(d.dialect), d.name);
+  }
+  try {
+    fap::parse_dialect("mpeg");
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "unknown dialect 'mpeg' (expected canonical, xface or greta)");
+  }
 }
 
 TEST(Format, GAndExact) {
