@@ -4,7 +4,7 @@ find_package(nlohmann_json QUIET)
 feri_test(test_fap
   SOURCES test_table.cpp test_rate.cpp test_reader.cpp test_errors.cpp test_writer.cpp
           test_resolver.cpp test_encoder.cpp test_conformance.cpp test_cli.cpp
-  LIBS fap)
+  LIBS fap LABELS quick)
 if(TARGET nlohmann_json::nlohmann_json)
   target_link_libraries(test_fap PRIVATE nlohmann_json::nlohmann_json)
 endif()

@@ -8,7 +8,7 @@
 #include <functional>
 #include <opencv2/imgproc.hpp>
 
-#include "fit_common.h"
+#include "tests/fit/fit_common.h"
 
 namespace fs = std::filesystem;
 using namespace feri::render;
