@@ -104,7 +104,7 @@ const cv::Mat& Animation::render(const fap::Frame& g) {
   return m.out;
 }
 
-int64_t Animation::run(fap::Reader& reader, VideoWriter& writer, const FrameCallback& on_frame) {
+int64_t Animation::run(fap::Source& reader, VideoWriter& writer, const FrameCallback& on_frame) {
   fap::Resolver resolver(impl_->options.policy);
   bool warned_ignored = false;
   fap::Frame f;

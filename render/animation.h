@@ -53,7 +53,7 @@ class Animation {
   // The frame loop: every frame of `reader` rendered and written; after each,
   // on_frame(index, picture). Returns the number of frames. Does not finish the writer.
   using FrameCallback = std::function<void(int64_t index, const cv::Mat& picture)>;
-  int64_t run(fap::Reader& reader, VideoWriter& writer, const FrameCallback& on_frame = {});
+  int64_t run(fap::Source& reader, VideoWriter& writer, const FrameCallback& on_frame = {});
 
  private:
   struct Impl;

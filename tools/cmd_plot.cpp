@@ -50,7 +50,7 @@ Action setup_plot(CLI::App& app) {
                  "How frames that do not transmit a FAP are drawn: " + choice_help(fap::policy_table()) + "; default hold")
       ->check(CLI::IsMember(choice_names(fap::policy_table())));
   return [o] {
-    fap::Reader r = open_fap(o->in);
+    fap::Source r = open_fap(o->in);
     fap::Resolver resolver(fap::parse_policy(o->policy));
     std::vector<std::array<float, fap::kNumFaps>> values;  // resolved, per frame
     std::vector<std::bitset<fap::kNumFaps>> masks;

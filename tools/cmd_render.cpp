@@ -57,7 +57,7 @@ void write_contact_sheet(const std::string& path, const std::vector<cv::Mat>& fr
 
 int run_render(const RenderArgs& a) {
   // The FAP file first: a bad file fails before any model loads.
-  fap::Reader reader = open_fap(a.fap);
+  fap::Source reader = open_fap(a.fap);
   std::optional<render::LandmarkDetector> detector;
   auto get_detector = [&]() -> const render::LandmarkDetector& {
     if (!detector) detector.emplace();

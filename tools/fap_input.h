@@ -1,4 +1,5 @@
-// Shared by the FAP-file commands: opening a file or stdin with lenient/strict options, and
+// Shared by the FAP-file commands: opening a .fap or FBA file (told apart by its first
+// byte) or standard input, writing either format (chosen by the output's extension), and
 // the choices of --policy and --dialect, read from fap's tables.
 #pragma once
 
@@ -10,10 +11,16 @@
 
 namespace feri::tools {
 
-inline fap::Reader open_fap(const std::string& path, bool strict = false) {
+inline fap::Source open_fap(const std::string& path, bool strict = false) {
   fap::ReadOptions o;
   o.strict = strict;
-  return fap::Reader::open(path, o);
+  return fap::Source::open(path, o);
+}
+
+// FBA when path ends in ".fba", else the .fap dialect.
+inline fap::Sink fap_writer(const std::string& path, std::FILE* out, fap::Dialect dialect = fap::Dialect::Canonical,
+                            fap::FbaOptions fba = {}) {
+  return fap::Sink(out, fap::is_fba_path(path), dialect, fba);
 }
 
 // The names of fap::policy_table() or fap::dialect_table(), for CLI::IsMember.

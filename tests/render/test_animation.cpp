@@ -72,7 +72,7 @@ TEST(Animation, OutputSizeScalesTheRow) {
 
 TEST(Animation, RunWritesEveryFrameAndWarnsOnceAboutFapsItCannotShow) {
   const std::string text = three_frames();
-  fap::Reader reader = fap::Reader::from_memory(text, "three.fap");
+  fap::Source reader = fap::Source::from_memory(text, "three.fap");
   std::vector<std::string> warnings;
   AnimationOptions o;
   o.warn = [&](const std::string& w) { warnings.push_back(w); };
