@@ -44,7 +44,7 @@ bool triangle_mask(const std::vector<int>& tris, const Mesh& mesh, const std::ve
 
 // A 3x3 Gaussian (sigma 0.8) of a small 8-bit mask, borders reflected as OpenCV's
 // default. By hand because cv::GaussianBlur hands even a 60x30 mask to OpenCV's thread
-// pool, whose workers then spin: 60-90 us of CPU per rendered frame (BM_Render).
+// pool, whose workers then spin, which costs more CPU than the blur itself.
 void soft_edge(const cv::Mat& mask, cv::Mat& alpha) {
   static const float k0 = [] {
     const cv::Mat k = cv::getGaussianKernel(3, 0.8, CV_32F);

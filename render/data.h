@@ -1,5 +1,5 @@
-// Where the data a fresh machine gets (DESIGN.md) is found: Debian's install locations and
-// the setup script's cache. Nothing machine-specific is written into the repository; the
+// Finds the data feri uses but does not ship (dlib's landmark model, the default face's
+// photo, the performer videos): Debian's install locations and the setup script's cache. Nothing machine-specific is written into the repository; the
 // cache folder is $FERI_CACHE, else the checkout's .cache (the setup script's default),
 // else ~/.cache/feri.
 #pragma once

@@ -5,7 +5,8 @@
 //  - feri's warper on a face-like animation (vertices in the face ellipse move) and on a
 //    full-frame deformation (every interior vertex moves);
 //  - x264 encoding pre-rendered frames alone vs warp + encode, at the same preset.
-// The mesh is a Delaunay stand-in (tests/render/test_mesh.h) until the face template lands.
+// The synthetic scenes use a Delaunay mesh (tests/render/test_mesh.h) so that the warper is
+// measured on its own; the fitted-face benchmarks use the face template.
 // A summary with frames/s and ratios is printed at the end.
 #include "render/data.h"
 #include "render/video.h"

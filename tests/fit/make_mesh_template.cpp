@@ -249,11 +249,9 @@ int main() {
   for (int i = 48; i <= 67; ++i) b.v[i].depth += 0.05;
   // The jaw line below the mouth is not the silhouette of the head's side but the chin's own
   // contour, in front: its depth rises from 0 at the jaw's angles (landmarks 4, 12) to
-  // kChinDepth at the chin (8), a little behind the lower lip (0.69). At 0 (version 3) a nod
-  // of 0.1 rad moved the chin against the lips by 0.07 IOD, and a turn left it behind. On
-  // franck, tracked FAPs reproduce his real frames better the further forward the chin is
-  // (wrinkle-region SSIM 0.7668 at 0, 0.7729 at 0.5, 0.7745 at 0.65, 0.7758 at 0.85); 0.65
-  // is where the anatomy puts it.
+  // kChinDepth at the chin (8), a little behind the lower lip (0.69), so that a nod or a
+  // turn carries the chin with the lips instead of sliding it against them; 0.65 is where
+  // the anatomy puts it.
   constexpr double kChinDepth = 0.65;
   for (int i = 5; i <= 11; ++i) {
     const double s = b.v[i].p.x / b.v[4].p.x;
