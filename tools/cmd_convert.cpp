@@ -29,12 +29,11 @@ Action setup_convert(CLI::App& app) {
   auto o = std::make_shared<Opts>();
   app.add_option("input", o->in, "FAP file ('-' reads standard input)")->required();
   app.add_option("-o,--output", o->out, "Output FAP file ('-' writes standard output); a name ending in .fba writes the FBA bitstream")->required();
-  app.add_option("--dialect", o->dialect, "canonical (2.1), xface (the header name as one token) or greta (integers, 69 flags, no FAP 1/2)")
-      ->check(CLI::IsMember({"canonical", "xface", "greta"}));
+  app.add_option("--dialect", o->dialect, choice_help(fap::dialect_table()))
+      ->check(CLI::IsMember(choice_names(fap::dialect_table())));
   app.add_option("--policy", o->policy,
-                 "Fill masked-out FAPs: hold (last value), zero (as Xface/GRETA), interpolate (from the symmetric FAP); "
-                 "default: keep the masks as they are")
-      ->check(CLI::IsMember({"hold", "zero", "interpolate"}));
+                 "Fill masked-out FAPs: " + choice_help(fap::policy_table()) + "; default: keep the masks as they are")
+      ->check(CLI::IsMember(choice_names(fap::policy_table())));
   app.add_option("--fps", o->fps, "Resample to this frame rate (25, 29.97, 30000/1001), interpolating between frames");
   app.add_flag("--strict", o->strict, "Treat every tolerated deviation as an error");
   app.add_option("--fap-quant", o->fap_quant, "FBA output: the quantiser, 0 (lossless) to 31 (default 1)")->check(CLI::Range(0, 31));

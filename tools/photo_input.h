@@ -20,7 +20,4 @@ struct PhotoInput {
 // ignores it, so one option serves a mix of photos and videos). Errors name the file.
 PhotoInput read_photo_input(const std::string& path, const std::string& frame, const render::LandmarkDetector& detector);
 
-// The pixels a face model was fitted on: its still photo, or its frame of the video.
-cv::Mat read_model_photo(const render::Photo& photo);
-
 }  // namespace feri::tools
