@@ -17,7 +17,8 @@ std::bitset<fap::kNumFaps> observable_faps() {
     for (const LandmarkFeaturePoint& p : landmark_feature_points())
       if (p.id == f.feature_point) m.set(size_t(f.number - 1));
   }
-  for (int n : {48, 49, 50}) m.set(size_t(n - 1));
+  const fap::FapGroup& head = fap::fap_group(fap::kHeadGroup);  // from the head pose
+  for (int n = head.first; n <= head.last; ++n) m.set(size_t(n - 1));
   return m;
 }
 

@@ -94,7 +94,8 @@ Evaluation evaluate(const std::string& video, std::shared_ptr<const WrinkleModel
     const TrackedFrame& tf = track.frames[size_t(i)];
     if (!tf.found || perf.faps[size_t(i)].mask.none()) continue;
     fap::Frame g = fap::expand_high_level(resolver.resolve(perf.faps[size_t(i)]));
-    for (int k : {48, 49, 50}) g.v[size_t(k - 1)] = 0;  // compared in the neutral pose
+    const fap::FapGroup& head = fap::fap_group(fap::kHeadGroup);
+    for (int k = head.first; k <= head.last; ++k) g.v[size_t(k - 1)] = 0;  // compared in the neutral pose
     const Similarity s = fit_similarity(tf.landmarks, nlm, rigid_landmarks());
     const cv::Matx23d m(s.a, -s.b, s.tx, s.b, s.a, s.ty);
     cv::warpAffine(img, real, cv::Mat(m), img.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);

@@ -70,7 +70,8 @@ VideoTrainResult train_from_video(const std::string& video, const render::Landma
           fit_similarity(tf.landmarks, track->frames[size_t(neutral)].landmarks, rigid_landmarks()).matrix();
       // The mesh for the rigid ERI: deformed in the reference pose, mapped back into the frame.
       fap::Frame pose_free = g;
-      for (int k : {48, 49, 50}) pose_free.v[size_t(k - 1)] = 0;
+      const fap::FapGroup& head = fap::fap_group(fap::kHeadGroup);
+      for (int k = head.first; k <= head.last; ++k) pose_free.v[size_t(k - 1)] = 0;
       deformer.deform(pose_free, mesh);
       const cv::Matx23d back = invert(to_ref);
       for (cv::Point2f& p : mesh) p = apply(back, p);
