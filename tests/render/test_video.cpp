@@ -89,10 +89,11 @@ TEST(Video, KindsByExtension) {
   EXPECT_THROW(feri::render::video_kind("x.mp4", "vp9"), VideoError);
 }
 
-TEST(Video, FrameSequencesAreTheKindsWithoutSound) {
+// Frame sequences are the image kinds; they carry no sound (nor does y4m, a single file).
+TEST(Video, FrameSequencesAreTheImageKindsAndCarryNoSound) {
   for (const auto& k : feri::render::video_kinds()) {
     SCOPED_TRACE(k.name);
-    EXPECT_EQ(k.sequence, !k.audio);
+    if (k.sequence) EXPECT_FALSE(k.audio);
     EXPECT_EQ(k.sequence, std::string(k.name) == "png" || std::string(k.name) == "exr");
   }
 }
