@@ -16,12 +16,13 @@ set(FERI_TEST_DEFINES
   FERI_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples"
   FERI_SPEC_DIR="${PROJECT_SOURCE_DIR}/spec")
 
-# feri_test(<name> SOURCES ... LIBS ... [TIMEOUT seconds]): one gtest executable, its tests
-# registered in ctest, each allowed TIMEOUT seconds (default 600).
+# feri_test(<name> SOURCES ... LIBS ... [TIMEOUT seconds] [LABELS quick|slow]): one gtest
+# executable, its tests registered in ctest with the labels, each allowed TIMEOUT seconds
+# (default 600). slow: the closed loops and whatever tracks or renders real video.
 # FERI_BIN names the built feri command (built by the same `ninja` run; no target dependency,
 # so a library test builds without the whole command).
 function(feri_test name)
-  cmake_parse_arguments(T "" "TIMEOUT" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(T "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 600)
   endif()
@@ -29,7 +30,11 @@ function(feri_test name)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE ${FERI_TEST_DEFINES} FERI_BIN="$<TARGET_FILE:feri>")
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest_main feri_warnings)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${T_TIMEOUT})
+  set(props TIMEOUT ${T_TIMEOUT})
+  if(T_LABELS)
+    list(APPEND props LABELS "${T_LABELS}")
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ${props})
 endfunction()
 
 file(GLOB test_dirs LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*)
