@@ -517,13 +517,13 @@ std::unique_ptr<VideoWriter> open_exr(const std::string& p, cv::Size s, const Vi
 }
 
 const VideoKind kKinds[] = {
-    {"h264", ".mp4", "H.264 (libx264) in MP4, yuv420p (odd sizes padded to even)", true, open_h264},
-    {"ffv1", ".mkv", "FFV1 in Matroska, lossless bgr0 (streams)", true, open_ffv1},
-    {"h264-mkv", ".mkv", "H.264 (libx264) in Matroska, yuv420p (streams; by --kind, .mkv alone is ffv1)", true, open_h264_mkv},
-    {"ts", ".ts", "H.264 (libx264) in MPEG-TS, yuv420p (streams)", true, open_ts},
-    {"y4m", ".y4m", "raw YUV 4:4:4 in YUV4MPEG2 (streams)", false, open_y4m},
-    {"png", ".png", "numbered 8-bit RGB PNG files", false, open_png},
-    {"exr", ".exr", "numbered half-float linear RGB OpenEXR files", false, open_exr},
+    {"h264", ".mp4", "H.264 (libx264) in MP4, yuv420p (odd sizes padded to even)", true, false, open_h264},
+    {"ffv1", ".mkv", "FFV1 in Matroska, lossless bgr0 (streams)", true, false, open_ffv1},
+    {"h264-mkv", ".mkv", "H.264 (libx264) in Matroska, yuv420p (streams; by --kind, .mkv alone is ffv1)", true, false, open_h264_mkv},
+    {"ts", ".ts", "H.264 (libx264) in MPEG-TS, yuv420p (streams)", true, false, open_ts},
+    {"y4m", ".y4m", "raw YUV 4:4:4 in YUV4MPEG2 (streams)", false, false, open_y4m},
+    {"png", ".png", "numbered 8-bit RGB PNG files", false, true, open_png},
+    {"exr", ".exr", "numbered half-float linear RGB OpenEXR files", false, true, open_exr},
 };
 
 }  // namespace

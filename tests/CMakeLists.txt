@@ -18,7 +18,8 @@ set(FERI_TEST_DEFINES
 
 # feri_test(<name> SOURCES ... LIBS ... [TIMEOUT seconds] [LABELS quick|slow]): one gtest
 # executable, its tests registered in ctest with the labels, each allowed TIMEOUT seconds
-# (default 600). slow: the closed loops and whatever tracks or renders real video.
+# (default 600). `slow` marks tests that render, fit or track real photos and videos end to
+# end (the closed loops among them); `ctest -L quick` runs the rest.
 # FERI_BIN names the built feri command (built by the same `ninja` run; no target dependency,
 # so a library test builds without the whole command).
 function(feri_test name)
