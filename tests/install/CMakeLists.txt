@@ -12,4 +12,4 @@ add_test(NAME Install.DebInstallsAndRuns
   COMMAND ${CMAKE_COMMAND} -DBUILD=${PROJECT_BINARY_DIR} -DSCRATCH=${CMAKE_CURRENT_BINARY_DIR}/deb-scratch
           -DVERSION=${PROJECT_VERSION} -P ${CMAKE_CURRENT_SOURCE_DIR}/deb_test.cmake)
 set_tests_properties(Install.ConsumerBuildsWithFindPackageAndPkgConfig Install.DebInstallsAndRuns
-  PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+  PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE LABELS slow)
