@@ -287,8 +287,11 @@ void FbaWriter::frame(const Frame& in) {
   if (m.done) throw std::logic_error("FbaWriter: frame after flush");
   m.check_values(in);
   Frame f = in;
-  // Gaps between increasing frame numbers are kept as skip_frames.
-  int64_t skip = m.any_input && in.number > m.last_in + 1 ? in.number - m.last_in - 1 : 0;
+  // The first frame's number and the gaps between increasing numbers are kept as
+  // skip_frames, so that a decoded stream encodes again to the same frame numbers.
+  int64_t skip = !m.any_input ? std::max<int64_t>(in.number, 0)
+                 : in.number > m.last_in + 1 ? in.number - m.last_in - 1
+                                             : 0;
   if (skip > kSkipLimit) throw std::invalid_argument("frame " + std::to_string(in.number) + ": a gap of more than 2^30 frames");
   f.number = m.next_number + skip;
   m.next_number = f.number + 1;

@@ -198,6 +198,17 @@ TEST(Fba, SkipFramesKeepFrameNumbers) {
   for (size_t i = 0; i < 5; ++i) EXPECT_EQ(out.frames[i].number, numbers[i]);
 }
 
+TEST(Fba, AStreamThatStartsLateKeepsItsFirstFrameNumber) {
+  // Found by fuzz_fba_decoder: a first plane with skip_frames 23 decoded to frame 23 and
+  // encoded again as frame 0.
+  fap::Stream s = random_walk(3, {3}, 5, 1);
+  for (size_t i = 0; i < 3; ++i) s.frames[i].number = 23 + int64_t(i);
+  fap::Stream out = fap::read_fba(fap::write_fba(s), "late");
+  ASSERT_EQ(out.frames.size(), 3u);
+  for (size_t i = 0; i < 3; ++i) EXPECT_EQ(out.frames[i].number, 23 + int64_t(i));
+  EXPECT_EQ(fap::read_fba(fap::write_fba(out), "again").frames, out.frames);
+}
+
 TEST(Fba, FrameRatesWithFrequencyOffset) {
   for (const char* rate : {"25", "29.97", "23.976", "12.5", "59.94", "1", "255"}) {
     fap::Stream s = random_walk(2, {3}, 5, 1);
