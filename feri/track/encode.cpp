@@ -39,7 +39,7 @@ Encoded encode_track(const Track& track, int64_t neutral, bool round) {
   }
   std::optional<NeutralPose> pose;
   try {
-    pose.emplace(n.landmarks);
+    pose.emplace(n.landmarks, track.windows);
   } catch (const std::exception& e) {
     throw TrackError(track.source + ": " + e.what());
   }
@@ -64,15 +64,11 @@ Encoded encode_track(const Track& track, int64_t neutral, bool round) {
     fap::Frame fr;
     if (f.found) {
       const RelativePose rp = pose->fit(f.landmarks);
-      // Displacements are measured with the head turn undone through the template depths
-      // (NeutralPose::stabilise, the renderer's own model): a turn shifts each point by its
-      // depth, which a similarity cannot undo, so yaw would leak into the lip corners. Pitch
-      // is held at 0 for this (a second fit): its 2D estimate moves with the expression, and
-      // undoing it would put that on every point in front of or behind the rigid points;
-      // franck's real frames are reproduced better without it, though the jaw under a nod
-      // reads less of its motion.
-      const RelativePose turn = pose->fit(f.landmarks, false);
-      std::vector<cv::Point2f> stabilised = pose->stabilise(f.landmarks, turn);
+      // Displacements are measured with the whole pose undone through the template depths
+      // (NeutralPose::stabilise, the renderer's own model): a turn or a nod shifts each point
+      // by its depth, which a similarity cannot undo, so yaw and pitch would leak into the
+      // lips, lids and brows.
+      std::vector<cv::Point2f> stabilised = pose->stabilise(f.landmarks, rp);
       move_towards_lip_bodies(stabilised, n.landmarks);
       fap::FeaturePoints cur = feature_points_from_landmarks(stabilised);
       const fap::Frame first = fap::encode_displacements(nfp, cur, out.fapu, eo);

@@ -1,5 +1,5 @@
 // A track encoded as FAPs. Each frame is stabilised to the neutral frame's pose (roll,
-// scale, position and the head turn undone through the mesh template's depths:
+// scale, position, and the head's turn and nod undone through the mesh template's depths:
 // NeutralPose, the renderer's own model), its inner lip points move towards their lips'
 // bodies (move_towards_lip_bodies), its landmarks become MPEG-4 feature points
 // (landmark_map.h) and fap::encode_displacements turns them into FAPs, after the

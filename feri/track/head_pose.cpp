@@ -76,8 +76,49 @@ std::vector<cv::Point2f> stabilise(std::span<const cv::Point2f> frame, std::span
 // ---------------------------------------------------------------------------------------
 // Pose relative to the neutral frame (the renderer's weak-perspective model)
 
-NeutralPose::NeutralPose(std::span<const cv::Point2f> neutral) : neutral_(neutral.begin(), neutral.end()) {
+namespace {
+
+// The template's depth at p (template coordinates), interpolated in the triangle that holds
+// it (the border has no depth: it never turns); false outside every triangle.
+bool template_depth_at(const render::MeshTemplate& t, cv::Point2d p, double& depth) {
+  for (const render::Triangle& tri : t.triangles) {
+    const render::TemplateVertex &a = t.vertices[size_t(tri.v[0])], &b = t.vertices[size_t(tri.v[1])],
+                                 &c = t.vertices[size_t(tri.v[2])];
+    if (a.role == render::VertexRole::Border || b.role == render::VertexRole::Border || c.role == render::VertexRole::Border)
+      continue;
+    const cv::Point2d ab = b.p - a.p, ac = c.p - a.p, ap = p - a.p;
+    const double det = ab.x * ac.y - ab.y * ac.x;
+    if (std::abs(det) < 1e-12) continue;
+    const double u = (ap.x * ac.y - ap.y * ac.x) / det, v = (ab.x * ap.y - ab.y * ap.x) / det;
+    if (u < -1e-9 || v < -1e-9 || u + v > 1 + 1e-9) continue;
+    depth = a.depth + u * (b.depth - a.depth) + v * (c.depth - a.depth);
+    return true;
+  }
+  return false;
+}
+
+// The mean template depth over a square of side `side` (template units) centred on p: the
+// flow of a landmark follows the mean motion of its window, and a turn or a nod moves each
+// point of the picture by its own depth, so that is the depth the landmark moves by.
+double window_depth(const render::MeshTemplate& t, cv::Point2d p, double side, double at_p) {
+  constexpr int n = 7;  // samples per side
+  double sum = 0;
+  int count = 0;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      double d;
+      const cv::Point2d q = p + cv::Point2d((i / (n - 1.0) - 0.5) * side, (j / (n - 1.0) - 0.5) * side);
+      if (template_depth_at(t, q, d)) sum += d, ++count;
+    }
+  return count > 0 ? sum / count : at_p;
+}
+
+}  // namespace
+
+NeutralPose::NeutralPose(std::span<const cv::Point2f> neutral, std::span<const int> windows)
+    : neutral_(neutral.begin(), neutral.end()) {
   if (neutral.size() != size_t(render::kNumLandmarks)) throw std::invalid_argument("expected 68 landmarks");
+  if (!windows.empty() && windows.size() != neutral.size()) throw std::invalid_argument("expected 68 flow windows");
   const render::MeshTemplate& t = render::mesh_template();
   // The template's depths scaled as the renderer's fit scales them (render/fit.cpp): by the
   // similarity from the template's landmark vertices to the landmarks, not by the eye
@@ -88,8 +129,17 @@ NeutralPose::NeutralPose(std::span<const cv::Point2f> neutral) : neutral_(neutra
       from.emplace_back(float(v.p.x), float(v.p.y)), to.push_back(neutral[size_t(v.landmark)]);
   const double scale = from.size() >= 2 ? fit_similarity(from, to).scale() : inter_ocular(neutral);
   depth_.assign(neutral.size(), 0.f);
-  for (const render::TemplateVertex& v : t.vertices)
-    if (v.landmark >= 0 && v.landmark < render::kNumLandmarks) depth_[size_t(v.landmark)] = float(v.depth * scale);
+  for (const render::TemplateVertex& v : t.vertices) {
+    if (v.landmark < 0 || v.landmark >= render::kNumLandmarks) continue;
+    const size_t i = size_t(v.landmark);
+    // Window depths on the pose's points only: with their own depths a nod or a turn reads
+    // some 15% small. The expression landmarks keep theirs: window depths there read the
+    // jaw and the lower lip worse on real motion (the jaw line's window reaches past the
+    // outline, onto a neck that does not turn with the head).
+    const bool rigid = std::find(std::begin(kPoseRigid), std::end(kPoseRigid), int(i)) != std::end(kPoseRigid);
+    const int w = windows.empty() || !rigid ? 0 : windows[i];
+    depth_[i] = float(scale * (w > 0 ? window_depth(t, v.p, w / scale, v.depth) : v.depth));
+  }
   for (int i : kPoseRigid) centre_ += cv::Point2d(neutral[size_t(i)]);
   centre_ *= 1.0 / double(std::size(kPoseRigid));
 }
@@ -107,7 +157,7 @@ cv::Point2f NeutralPose::apply(const RelativePose& p, size_t i, cv::Point2f q) c
 // loses the lower lids' support.
 constexpr double kOuterCornerHeightWeight = 0.3;
 
-RelativePose NeutralPose::fit(std::span<const cv::Point2f> frame, bool with_pitch) const {
+RelativePose NeutralPose::fit(std::span<const cv::Point2f> frame) const {
   if (frame.size() != neutral_.size()) throw std::invalid_argument("expected 68 landmarks");
   // Start from the similarity of the rigid landmarks (angle() is clockwise on screen).
   const Similarity sim = fit_similarity(neutral_, frame, kPoseRigid);
@@ -129,9 +179,8 @@ RelativePose NeutralPose::fit(std::span<const cv::Point2f> frame, bool with_pitc
       const double e = std::hypot(rx, ry), w = e > huber ? huber / e : 1.0;
       const double du = -x * sa + d * ca, dv = -y * sb + d * cb;
       // d(px, py) / d(scale, roll, yaw, pitch, tx, ty)
-      const double pw = with_pitch ? 1.0 : 0.0;  // held at 0: the SVD solve then leaves it there
-      const cv::Vec6d jx(u * cr + v * sr, sc * (-u * sr + v * cr), sc * cr * du, pw * sc * sr * dv, 1, 0);
-      const cv::Vec6d jy(-u * sr + v * cr, sc * (-u * cr - v * sr), -sc * sr * du, pw * sc * cr * dv, 0, 1);
+      const cv::Vec6d jx(u * cr + v * sr, sc * (-u * sr + v * cr), sc * cr * du, sc * sr * dv, 1, 0);
+      const cv::Vec6d jy(-u * sr + v * cr, sc * (-u * cr - v * sr), -sc * sr * du, sc * cr * dv, 0, 1);
       const double wy = (i == 36 || i == 45) ? kOuterCornerHeightWeight : 1.0;
       JtJ += w * (jx * jx.t() + wy * jy * jy.t());
       Jtr += w * (jx * rx + wy * jy * ry);

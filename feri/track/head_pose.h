@@ -49,15 +49,17 @@ struct RelativePose {
 };
 class NeutralPose {
  public:
-  // Throws std::runtime_error when the mesh template (the depths) cannot be loaded.
-  explicit NeutralPose(std::span<const cv::Point2f> neutral);
-  // with_pitch = false: pitch held at 0 (the other five parameters fitted).
-  RelativePose fit(std::span<const cv::Point2f> frame, bool with_pitch = true) const;
+  // windows: per landmark, the side in pixels of the image window its flow follows
+  // (Track::windows); the rigid landmarks the pose rests on then move by the mean template
+  // depth under their windows, as the windows' picture does. Empty or 0: each point's own
+  // depth (a mesh's own vertices). Throws std::runtime_error when the mesh template (the
+  // depths) cannot be loaded.
+  explicit NeutralPose(std::span<const cv::Point2f> neutral, std::span<const int> windows = {});
+  RelativePose fit(std::span<const cv::Point2f> frame) const;
   // Landmark i of the neutral frame moved by the pose (the model above).
   cv::Point2f apply(const RelativePose& pose, size_t i, cv::Point2f neutral_point) const;
   // The frame's landmarks with the pose undone (each by its own depth): the neutral frame's
-  // pose, so that the remaining displacements are the expression's. (encode_track uses it
-  // with the pitch held at 0: see there.)
+  // pose, so that the remaining displacements are the expression's.
   std::vector<cv::Point2f> stabilise(std::span<const cv::Point2f> frame, const RelativePose& pose) const;
   float depth(size_t landmark) const { return depth_[landmark]; }  // pixels
 

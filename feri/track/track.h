@@ -26,6 +26,9 @@ struct Track {
   fap::Rational rate{25, 1};
   cv::Size size;
   std::vector<TrackedFrame> frames;
+  // Per landmark, the side in pixels of the image window its flow follows (flow_window_of);
+  // empty when the landmarks are points (a mesh's own vertices).
+  std::vector<int> windows;
   int64_t lost = 0;         // frames without a face
   int64_t detections = 0;   // full-frame detector runs
   int64_t predictions = 0;  // shape predictor runs

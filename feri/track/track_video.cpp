@@ -24,6 +24,7 @@ Track track_video(const std::string& path, const render::LandmarkDetector& detec
   track.source = path;
   track.rate = reader->rate();
   track.size = reader->size();
+  for (size_t i = 0; i < size_t(render::kNumLandmarks); ++i) track.windows.push_back(flow_window_of(i, options));
   if (track.rate.num <= 0 || track.rate.den <= 0) throw TrackError(path + ": the video has no frame rate");
   int64_t total = reader->frame_count();
   if (options.max_frames >= 0 && (total < 0 || total > options.max_frames)) total = options.max_frames;

@@ -21,7 +21,15 @@ using render::kNumCurves;
 const cv::Size kWin(15, 15);
 constexpr int kLevels = 3;
 const cv::TermCriteria kTerm(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03);  // Lucas-Kanade iterations
+// The landmarks whose flow uses TrackOptions::flow_window (brows, lids, lips); the jaw
+// line, the eye corners and the nose use kWin.
+bool in_small_window(size_t i) { return i >= 17 && !is_rigid(i); }
 }  // namespace
+
+int flow_window_of(size_t i, const TrackOptions& o) {
+  if ((i >= 61 && i <= 63) || (i >= 65 && i <= 67)) return 0;
+  return in_small_window(i) ? o.flow_window : kWin.width;
+}
 
 struct Tracker::Impl {
   const render::LandmarkDetector& det;
@@ -167,9 +175,7 @@ struct Tracker::Impl {
     // one, and so do the rigid landmarks on fast head motion, and the nose tip and nostrils:
     // with the small window franck's tracked FAPs reproduce his real frames worse.
     const cv::Size small(opt.flow_window, opt.flow_window);
-    auto in_small = [&](size_t i) {
-      return i < nl && i >= 17 && !is_rigid(i);
-    };
+    auto in_small = [&](size_t i) { return i < nl && in_small_window(i); };
     // Points (landmarks first) from pyramid `a` to `b`, each with its group's window; the
     // results in the points' order.
     auto flow = [&](const std::vector<cv::Mat>& a, const std::vector<cv::Mat>& b, const std::vector<cv::Point2f>& pts,

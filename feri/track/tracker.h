@@ -80,6 +80,11 @@ struct TrackedFrame {
   HeadPose pose;
 };
 
+// The side in pixels of the image window whose motion landmark i follows: its Lucas-Kanade
+// window (TrackOptions::flow_window for the expression landmarks, 15 for the jaw line, the
+// eye corners and the nose); 0 for the inner lip middles, where dlib leads.
+int flow_window_of(size_t landmark, const TrackOptions& options);
+
 // Frame-by-frame tracker (the state between frames). The detector must outlive it.
 class Tracker {
  public:

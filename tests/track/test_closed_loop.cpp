@@ -175,8 +175,8 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
                       {32, 45, 0.75},     // raise_r_i_eyebrow
                       {33, 45, 0.75},     // raise_l_m_eyebrow
                       {34, 40, 0.75},     // raise_r_m_eyebrow
-                      {50, 1150, 0.75},   // head_roll
-                      {49, 2200, 0.75},   // head_yaw
+                      {50, 600, 0.85},    // head_roll
+                      {49, 1100, 0.9},    // head_yaw
                       {53, 30, 0.75},     // stretch_l_cornerlip_o
                       {54, 50, 0.75},     // stretch_r_cornerlip_o
                       {6, 45, 0.65},      // stretch_l_cornerlip
@@ -358,10 +358,10 @@ TEST(ClosedLoop, HeadPitchIsRecovered) {
   fap::Stream back;
   render_and_track(s, d, back);
   if (HasFatalFailure()) return;
-  // The stabilisation holds pitch at 0 (encode_track), so what the jaw keeps of the nod is
-  // the chin's parallax against the rigid points.
-  const Bar bars[] = {{48, 2500, 0.75},  // head_pitch
-                      {3, 100, 0.75}};   // open_jaw under the nod
+  // The stabilisation undoes the nod through the template's depths (encode_track), so the
+  // jaw reads its own motion, not the chin's parallax against the rigid points.
+  const Bar bars[] = {{48, 1000, 0.9},   // head_pitch
+                      {3, 50, 0.8}};     // open_jaw under the nod
   expect_recovered(s, back, bars, "closed loop 3");
   if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
 }
@@ -438,4 +438,80 @@ TEST(ClosedLoop, OtherToolsFapFiles) {
       EXPECT_GE(least, g->second) << "FAP " << k << " " << fap::fap_info(k).name;
     }
   }
+}
+
+namespace {
+// The head alone: it nods up to 0.2 rad down and up (FAP 48), turns 0.12 rad (49) and
+// rolls 0.06 rad (50) on their own rhythms, the face still. A nod with the face still
+// must read as a nod: every expression FAP near 0.
+fap::Stream head_alone_stream() {
+  return loop_stream("head-alone", 100, [](fap::Frame& f, double t, double ramp) {
+    f.set(48, std::round(ramp * 20000 * std::sin(2 * M_PI * 0.3 * t + 0.5)));
+    f.set(49, std::round(ramp * 12000 * std::sin(2 * M_PI * 0.2 * t + 1.5)));
+    f.set(50, std::round(ramp * 6000 * std::sin(2 * M_PI * 0.25 * t)));
+  });
+}
+// Prints the RMS of each observable expression FAP's reading (its truth is 0) and expects
+// it under `bar` units; returns the largest.
+double expect_still(const fap::Stream& back, double bar, const char* tag) {
+  const std::bitset<fap::kNumFaps> obs = feri::observable_faps();
+  const fap::FapGroup& head = fap::fap_group(fap::kHeadGroup);
+  double worst = 0;
+  for (int k = 1; k <= fap::kNumFaps; ++k) {
+    if (!obs.test(size_t(k - 1)) || (k >= head.first && k <= head.last)) continue;
+    double rms = 0;
+    for (const fap::Frame& f : back.frames) rms += f.value(k) * f.value(k);
+    rms = std::sqrt(rms / double(back.frames.size()));
+    worst = std::max(worst, rms);
+    std::printf("%s: still FAP %d (%s): rms %.1f units\n", tag, k, fap::fap_info(k).name, rms);
+    EXPECT_LE(rms, bar) << tag << ": FAP " << k << " " << fap::fap_info(k).name << " moves with the head";
+  }
+  return worst;
+}
+}  // namespace
+
+// The encoder's half: the renderer's own landmark vertices under head motion alone, encoded
+// as the tracker encodes its landmarks. The pose is undone through the template's depths,
+// pitch included, so nothing of the head may reach the expression FAPs.
+TEST(ClosedLoop, HeadAloneEncodesAsHeadAlone) {
+  if (!feri::data::find(Item::DlibLandmarks)) GTEST_SKIP() << "dlib's shape predictor is absent (default face)";
+  const auto [face, vertex] = renderer_face();
+  const feri::render::Deformer dfm(face);
+  const fap::Stream s = head_alone_stream();
+  feri::Track t;
+  t.rate = {25, 1};
+  t.size = {face.photo.width, face.photo.height};
+  for (const fap::Frame& f0 : s.frames) {
+    fap::Frame f = f0;
+    for (int k = 3; k <= fap::kNumFaps; ++k)
+      if (!f.has(k)) f.set(k, 0);
+    const auto out = dfm.deform(f);
+    feri::TrackedFrame tf;
+    tf.found = true;
+    for (int v : vertex) tf.landmarks.push_back(out[size_t(v)]);
+    t.frames.push_back(tf);
+  }
+  const feri::Encoded enc = feri::encode_track(t, 0);
+  fap::Stream back = s;
+  for (size_t i = 0; i < s.frames.size(); ++i) back.frames[i] = enc.frames[i];
+  expect_still(back, 10, "head alone, renderer landmarks");
+  const Bar bars[] = {{48, 500, 0.95, 0.99}, {49, 500, 0.95, 0.99}, {50, 300, 0.95, 0.99}};
+  expect_recovered(s, back, bars, "head alone, renderer landmarks");
+}
+
+// The whole loop: the head alone rendered and tracked back.
+TEST(ClosedLoop, HeadAloneTracksAsHeadAlone) {
+  if (std::string why; !closed_loop_available(why)) GTEST_SKIP() << why;
+  const fs::path d = temp_dir() / "loop-head";
+  const fap::Stream s = head_alone_stream();
+  fap::Stream back;
+  render_and_track(s, d, back);
+  if (HasFatalFailure()) return;
+  // What the picture adds: dlib pulls the chin (open_jaw, shift_jaw and the lower lip with
+  // it) towards where its frontal prior puts it on the turned head, and the inner lips
+  // read off on the nodded mouth; the bar guards that from growing.
+  expect_still(back, 230, "head alone");
+  const Bar bars[] = {{48, 700, 0.9}, {49, 800, 0.9}, {50, 400, 0.9}};
+  expect_recovered(s, back, bars, "head alone");
+  if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
 }
