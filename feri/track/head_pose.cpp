@@ -151,11 +151,12 @@ cv::Point2f NeutralPose::apply(const RelativePose& p, size_t i, cv::Point2f q) c
   return {float(p.scale * (u * cr + v * sr) + p.t.x), float(p.scale * (-u * sr + v * cr) + p.t.y)};
 }
 
-// The outer eye corners' height counts for 0.3 in the pose fit: it follows the lids and the
-// skin above the corner (which a brow raise lifts) in the flow, while their x and the other
-// rigid points hold; at full weight a brow raise reads as pitch and yaw, at 0 the pose
-// loses the lower lids' support.
-constexpr double kOuterCornerHeightWeight = 0.3;
+// The outer eye corners count for 0.3 in the pose fit: they follow the lids and the skin
+// above the corner (which a brow raise lifts) in the flow, in height, and in a blink also
+// sideways (franck's closing lid drags a corner 10 px inwards, read as a turn of 0.4 rad
+// with the pose's window depths); at full weight a brow raise reads as pitch and yaw, at 0
+// the pose loses the lower lids' support.
+constexpr double kOuterCornerWeight = 0.3;
 
 RelativePose NeutralPose::fit(std::span<const cv::Point2f> frame) const {
   if (frame.size() != neutral_.size()) throw std::invalid_argument("expected 68 landmarks");
@@ -181,9 +182,9 @@ RelativePose NeutralPose::fit(std::span<const cv::Point2f> frame) const {
       // d(px, py) / d(scale, roll, yaw, pitch, tx, ty)
       const cv::Vec6d jx(u * cr + v * sr, sc * (-u * sr + v * cr), sc * cr * du, sc * sr * dv, 1, 0);
       const cv::Vec6d jy(-u * sr + v * cr, sc * (-u * cr - v * sr), -sc * sr * du, sc * cr * dv, 0, 1);
-      const double wy = (i == 36 || i == 45) ? kOuterCornerHeightWeight : 1.0;
-      JtJ += w * (jx * jx.t() + wy * jy * jy.t());
-      Jtr += w * (jx * rx + wy * jy * ry);
+      const double wy = (i == 36 || i == 45) ? kOuterCornerWeight : 1.0;
+      JtJ += w * wy * (jx * jx.t() + jy * jy.t());
+      Jtr += w * wy * (jx * rx + jy * ry);
     }
     cv::Vec6d step;
     if (!cv::solve(JtJ, Jtr, step, cv::DECOMP_SVD)) break;
