@@ -3,6 +3,7 @@
 #include <OpenImageIO/imageio.h>
 #include <opencv2/imgproc.hpp>
 #include <algorithm>
+#include <cstdint>
 #include <cctype>
 #include <fstream>
 #include <memory>
@@ -13,6 +14,8 @@
 namespace feri::render {
 namespace fs = std::filesystem;
 namespace {
+
+constexpr int64_t kMaxPixels = 250'000'000;  // beyond the largest camera sensors
 
 [[noreturn]] void fail(const fs::path& path, const std::string& why) {
   throw ImageError(path.string() + ": cannot read the image: " + why);
@@ -111,6 +114,10 @@ cv::Mat read_rgb32f(const fs::path& path) {
   }
   const int w = spec.width, h = spec.height, nc = spec.nchannels;
   if (w <= 0 || h <= 0 || nc <= 0) fail(path, "empty image");
+  // A header can declare any size; the decode below holds 16 bytes per pixel.
+  if (int64_t(w) * h > kMaxPixels)
+    fail(path, std::to_string(w) + " x " + std::to_string(h) + " pixels is beyond the " +
+                   std::to_string(kMaxPixels / 1000000) + "-megapixel limit");
   // Decode everything now so that a truncated or corrupt file fails here, not later.
   cv::Mat all(h, w, CV_32FC(std::min(nc, 4)));
   if (!in->read_image(0, 0, 0, std::min(nc, 4), OIIO::TypeDesc::FLOAT, all.data) || in->has_error()) {

@@ -16,3 +16,7 @@ target_link_options(fuzz_face_model PRIVATE -fsanitize=fuzzer)
 add_executable(fuzz_fba_decoder fuzz_fba_decoder.cpp)
 target_link_libraries(fuzz_fba_decoder PRIVATE fap feri_warnings)
 target_link_options(fuzz_fba_decoder PRIVATE -fsanitize=fuzzer)
+# The photo reader (`feri fit`, `render --photo`): every still-image format OpenImageIO reads.
+add_executable(fuzz_image_reader fuzz_image_reader.cpp)
+target_link_libraries(fuzz_image_reader PRIVATE feri_render feri_warnings)
+target_link_options(fuzz_image_reader PRIVATE -fsanitize=fuzzer)

@@ -5,6 +5,7 @@
 
 #include <OpenImageIO/imageio.h>
 #include <cstdio>
+#include <fstream>
 #include <functional>
 #include <opencv2/imgproc.hpp>
 
@@ -187,6 +188,22 @@ TEST(ImageIo, OrientationTagsAreHonoured) {
     const cv::Mat m = read_image_bgr8(p);
     ASSERT_EQ(m.size(), up.size()) << "orientation " << o;
     EXPECT_EQ(max_abs_diff(m, up), 0) << "orientation " << o;
+  }
+}
+
+TEST(ImageIo, AHugeDeclaredSizeIsRefusedBeforeDecoding) {
+  // 20,000 x 20,000 in a 20-byte header: decoding would ask for 6.4 GB.
+  const fs::path p = scratch("huge.ppm");
+  {
+    std::ofstream out(p, std::ios::binary);
+    out << "P6\n20000 20000\n255\n" << std::string(30, '\x7f');
+  }
+  try {
+    read_image_bgr8(p);
+    FAIL() << "a 400-megapixel header was read";
+  } catch (const ImageError& e) {
+    EXPECT_NE(std::string(e.what()).find(p.string()), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("20000 x 20000 pixels"), std::string::npos) << e.what();
   }
 }
 
