@@ -25,7 +25,7 @@ add_custom_command(OUTPUT ${gen}/fap_influence.inc
   DEPENDS ${spec}/fap-influence.tsv ${PROJECT_SOURCE_DIR}/cmake/gen_string_table.cmake)
 
 add_library(fap STATIC
-  table.cpp fapu.cpp rate.cpp format.cpp reader.cpp line_scan.cpp writer.cpp resolver.cpp encoder.cpp recipes.cpp
+  table.cpp fapu.cpp rate.cpp format.cpp reader.cpp line_scan.cpp writer.cpp resolver.cpp resample.cpp encoder.cpp recipes.cpp
   fba_bits.cpp fba_arith.cpp fba_encoder.cpp fba_decoder.cpp source.cpp
   ${gen}/fap_table.inc ${gen}/fap_groups.inc ${gen}/recipes.inc ${gen}/fap_influence.inc ${gen}/feature_points.inc ${gen}/visemes_expressions.inc)
 target_include_directories(fap PUBLIC ${PROJECT_SOURCE_DIR} PRIVATE ${gen})

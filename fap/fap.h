@@ -240,6 +240,26 @@ class Resolver {
   std::bitset<kNumFaps> known_;
 };
 
+// Frame-rate conversion over a stream of resolved frames (a Resolver's output, in order).
+// Output frame k sits at time k / out; FAPs 3-68 are interpolated linearly between the two
+// input frames around it, FAP 1/2 (categorical) come from the nearer one, masks are OR-ed.
+class Resampler {
+ public:
+  Resampler(Rational in, Rational out, int64_t in_frames);
+  // The output frames for in_frames input frames: the last one not after the last input.
+  int64_t output_frames() const { return total_; }
+  // Feeds the next input frame; returns the output frames it completes, in order.
+  const std::vector<Frame>& push(const Frame& resolved);
+  // After the last input: the output frames still due (the last input frame held).
+  const std::vector<Frame>& finish();
+
+ private:
+  double in_, out_;  // the rates' values
+  int64_t total_, next_ = 0, index_ = -1;
+  Frame prev_{}, cur_{};
+  std::vector<Frame> ready_;
+};
+
 // ---------------------------------------------------------------------------------------
 // FAP 1 and FAP 2 through low-level recipes (spec/recipes.tsv, our own numbers)
 

@@ -1,6 +1,6 @@
 // feri convert: dialects, masked-FAP policies and frame-rate conversion, streaming.
-#include <cmath>
 #include <cstdio>
+#include <optional>
 
 #include "tools/atomic_output.h"
 #include "tools/commands.h"
@@ -9,13 +9,28 @@
 namespace feri::tools {
 namespace {
 
-// Linear interpolation between resolved frames a and b (t in [0,1]); FAP 1/2 are categorical
-// and come from the nearer frame.
-fap::Frame blend(const fap::Frame& a, const fap::Frame& b, double t) {
-  fap::Frame o = t < 0.5 ? a : b;
-  o.mask = a.mask | b.mask;
-  for (int i = 2; i < fap::kNumFaps; ++i) o.v[size_t(i)] = a.v[size_t(i)] * (1 - t) + b.v[size_t(i)] * t;
-  return o;
+// What the output format could not hold, as the writer counted it.
+void warn_about_losses(fap::Sink& w, fap::Dialect dialect, fap::Rational rate) {
+  if (const fap::FbaWriter* b = w.fba()) {
+    if (b->report().clamped_fap12)
+      std::fprintf(stderr, "feri: warning: %lld FAP 1/2 fields outside their ranges clamped for FBA\n",
+                   static_cast<long long>(b->report().clamped_fap12));
+    if (b->report().rate_approximated)
+      std::fprintf(stderr, "feri: warning: the rate %s has no exact FBA code: the nearest 1/16 fps is written\n",
+                   fap::format_rate(rate).c_str());
+  }
+  const fap::Writer* a = w.ascii();
+  if (a && a->header_name_changed())
+    std::fprintf(stderr, "feri: note: header name written as one token for the xface dialect (blanks became '_')\n");
+  if (a && dialect == fap::Dialect::Xface && rate.den != 1)
+    std::fprintf(stderr, "feri: warning: Xface reads the frame rate as a whole number: %g fps plays at %lld\n",
+                 rate.value(), static_cast<long long>(rate.value()));
+  if (a && a->rounded_values())
+    std::fprintf(stderr, "feri: warning: %lld decimal values rounded to integers for the %s dialect\n",
+                 static_cast<long long>(a->rounded_values()), fap::dialect_name(dialect));
+  if (a && a->dropped_fap12())
+    std::fprintf(stderr, "feri: warning: FAP 1/2 (viseme/expression) dropped from %lld frames: GRETA files cannot hold them\n",
+                 static_cast<long long>(a->dropped_fap12()));
 }
 
 }  // namespace
@@ -70,11 +85,11 @@ Action setup_convert(CLI::App& app) {
     fap::Source r = open_fap(o->in, o->strict);
     fap::Header h = r.header();
     if (in_frames < 0) in_frames = h.declared;
-    fap::Rational in_rate = h.rate;
+    std::optional<fap::Resampler> resampler;
     if (resample) {
+      resampler.emplace(h.rate, out_rate, in_frames);
       h.rate = out_rate;
-      // Output frame k sits at time k / out_rate; the last one not after the last input frame.
-      h.declared = in_frames > 0 ? int64_t(std::floor((in_frames - 1) * out_rate.value() / in_rate.value() + 1e-9)) + 1 : 0;
+      h.declared = resampler->output_frames();
     } else {
       h.declared = in_frames;
     }
@@ -87,60 +102,23 @@ Action setup_convert(CLI::App& app) {
     w.header(h);
     fap::Resolver resolver(policy);
     fap::Frame f;
-    if (!resample) {
-      while (r.next(f)) {
-        if (resolve) {
-          fap::Frame g = resolver.resolve(f);
-          g.mask = resolver.known();
-          w.frame(g);
-        } else {
-          w.frame(f);
-        }
+    while (r.next(f)) {
+      if (!resolve) {
+        w.frame(f);
+        continue;
       }
-    } else {
-      // Two resolved input frames at a time: prev (index i - 1) and cur (index i).
-      fap::Frame prev, cur;
-      int64_t i = -1;
-      auto advance = [&]() {
-        if (!r.next(f)) return false;
-        prev = cur;
-        cur = resolver.resolve(f);
-        cur.mask = resolver.known();
-        ++i;
-        return true;
-      };
-      if (advance()) {
-        for (int64_t k = 0; k < h.declared; ++k) {
-          double pos = double(k) * in_rate.value() / out_rate.value();  // in input frames
-          while (double(i) < pos && advance()) {
-          }
-          w.frame(double(i) <= pos || i == 0 ? cur : blend(prev, cur, pos - double(i - 1)));
-        }
+      fap::Frame g = resolver.resolve(f);
+      g.mask = resolver.known();
+      if (!resampler) {
+        w.frame(g);
+        continue;
       }
-      while (r.next(f)) {
-      }
+      for (const fap::Frame& out_frame : resampler->push(g)) w.frame(out_frame);
     }
+    if (resampler)
+      for (const fap::Frame& out_frame : resampler->finish()) w.frame(out_frame);
     w.flush();
-    if (const fap::FbaWriter* b = w.fba()) {
-      if (b->report().clamped_fap12)
-        std::fprintf(stderr, "feri: warning: %lld FAP 1/2 fields outside their ranges clamped for FBA\n",
-                     static_cast<long long>(b->report().clamped_fap12));
-      if (b->report().rate_approximated)
-        std::fprintf(stderr, "feri: warning: the rate %s has no exact FBA code: the nearest 1/16 fps is written\n",
-                     fap::format_rate(h.rate).c_str());
-    }
-    const fap::Writer* a = w.ascii();
-    if (a && a->header_name_changed())
-      std::fprintf(stderr, "feri: note: header name written as one token for the xface dialect (blanks became '_')\n");
-    if (a && dialect == fap::Dialect::Xface && h.rate.den != 1)
-      std::fprintf(stderr, "feri: warning: Xface reads the frame rate as a whole number: %g fps plays at %lld\n",
-                   h.rate.value(), static_cast<long long>(h.rate.value()));
-    if (a && a->rounded_values())
-      std::fprintf(stderr, "feri: warning: %lld decimal values rounded to integers for the %s dialect\n",
-                   static_cast<long long>(a->rounded_values()), fap::dialect_name(dialect));
-    if (a && a->dropped_fap12())
-      std::fprintf(stderr, "feri: warning: FAP 1/2 (viseme/expression) dropped from %lld frames: GRETA files cannot hold them\n",
-                   static_cast<long long>(a->dropped_fap12()));
+    warn_about_losses(w, dialect, h.rate);
     out.commit();
     return 0;
   };

@@ -89,3 +89,30 @@ TEST(Rate, ManyDigitsDoNotOverflow) {
     EXPECT_NE(std::string(e.what()).find("9999999999.9999999999"), std::string::npos) << e.what();
   }
 }
+
+TEST(Resampler, InterpolatesBetweenTheInputFramesAroundEachOutputTime) {
+  // 25 -> 50 fps over 3 frames of FAP 3 = 0, 10, 40: 5 output frames, halfway values between.
+  fap::Resampler r({25, 1}, {50, 1}, 3);
+  ASSERT_EQ(r.output_frames(), 5);
+  std::vector<double> got;
+  for (double v : {0.0, 10.0, 40.0}) {
+    fap::Frame f;
+    f.set(3, v);
+    for (const fap::Frame& o : r.push(f)) got.push_back(o.value(3));
+  }
+  EXPECT_TRUE(r.finish().empty());
+  EXPECT_EQ(got, (std::vector<double>{0, 5, 10, 25, 40}));
+}
+
+TEST(Resampler, HoldsTheLastFrameWhenTheInputEndsEarly) {
+  // Declared 4 input frames, only 2 arrive: the outputs still due hold the last one.
+  fap::Resampler r({25, 1}, {25, 1}, 4);
+  fap::Frame f;
+  f.set(3, 7);
+  EXPECT_EQ(r.push(f).size(), 1u);
+  f.set(3, 9);
+  EXPECT_EQ(r.push(f).size(), 1u);
+  const std::vector<fap::Frame>& rest = r.finish();
+  ASSERT_EQ(rest.size(), 2u);
+  EXPECT_EQ(rest[1].value(3), 9);
+}
