@@ -1,4 +1,4 @@
-// FBA bits: the bit writer and reader, and the quantiser (spec/fba-format.md).
+// FBA bits: the bit writer and reader, and the frame rate's code (spec/fba-format.md).
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -9,17 +9,9 @@
 
 namespace fap::fba {
 namespace {
-constexpr size_t kDrainAt = 1 << 16;
 constexpr size_t kWindow = 1 << 16;
 constexpr size_t kKeepBehind = 64;  // bytes kept before the position for rewinds
 }  // namespace
-
-int64_t quantise(double x, int step) {
-  double a = std::fabs(x);
-  if (a <= step / 2.0) return 0;
-  int64_t level = int64_t(std::floor(a / step + 0.5));
-  return x < 0 ? -level : level;
-}
 
 RateCode rate_code(Rational r) {
   const double v = r.value();
@@ -47,20 +39,9 @@ Rational rate_of(const RateCode& c) {
   return g ? Rational{num / g, den / g} : Rational{0, 1};
 }
 
-void BitWriter::flush_byte() {
-  buf_ += char(uint8_t(acc_));
-  acc_ = 0;
-  nacc_ = 0;
-  if (out_ && buf_.size() >= kDrainAt) drain();
-}
-
-void BitWriter::put(uint32_t value, int nbits) {
-  for (int i = nbits - 1; i >= 0; --i) put_bit(int((value >> i) & 1));
-}
-
 void BitWriter::stuff_to_byte() {
   put_bit(0);
-  while (nacc_ != 0) put_bit(1);
+  put(0xFF, (8 - nacc_) & 7);
 }
 
 void BitWriter::drain() {

@@ -29,6 +29,7 @@ struct FbaReader::Impl {
   std::bitset<kNumFaps> mask;
   std::array<int, kNumFaps> imax{}, imin{}, pmax{}, pmin{};
   std::array<int64_t, kNumFaps> level{};  // reconstructed values in levels
+  std::array<int, kNumFaps> step{};       // each FAP's quantiser step at this fap_quant
   std::array<Model, kNumFaps> pmodel;
   std::array<Model, 3> vis;
   std::array<Model, 4> expr;
@@ -184,6 +185,7 @@ void FbaReader::Impl::read_masks_and_ranges() {
   for (int n = 3; n <= kNumFaps; ++n) {
     const FapInfo& fi = fap_info(n);
     const size_t i = size_t(n - 1);
+    step[i] = step_of(n, fap_quant);
     imax[i] = imin[i] = default_levels(fi.intra_max, fap_quant);
     pmax[i] = pmin[i] = default_levels(fi.inter_max, fap_quant);
   }
@@ -258,7 +260,7 @@ void FbaReader::Impl::read_low_level(Frame& f, bool intra) {
     } else {
       level[i] += a.decode(pmodel[i]) - pmin[i];
     }
-    f.v[i] = double(level[i]) * step_of(n, fap_quant);
+    f.v[i] = double(level[i]) * step[i];
   }
   segment_end(a, "FAP segment");
 }

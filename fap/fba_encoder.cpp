@@ -48,6 +48,7 @@ struct FbaWriter::Impl {
   Ranges r;
   std::array<double, kNumFaps> recon{};
   std::array<int64_t, kNumFaps> diff{};  // the changes fits() found, coded next
+  std::array<int, kNumFaps> step{};      // each FAP's quantiser step (a table look-up once)
   std::array<Model, kNumFaps> pmodel;
   std::array<Model, 3> vis;  // predictive FAP 1 models: select1, select2, blend
   std::array<Model, 4> expr; // predictive FAP 2 models
@@ -59,6 +60,7 @@ struct FbaWriter::Impl {
     if (o.partial_mask_type != 1 && o.partial_mask_type != 2) throw std::invalid_argument("partial_mask_type must be 1 or 2");
     if (o.lookahead < 1) o.lookahead = 1;
     w.put(kFaceObjectStart, 32);
+    for (int n = 3; n <= kNumFaps; ++n) step[size_t(n - 1)] = step_of(n, o.fap_quant);
   }
 
   void check_values(const Frame& f) const {
@@ -119,7 +121,7 @@ bool FbaWriter::Impl::fits(const Frame& f) {
   for (int n = 3; n <= kNumFaps; ++n) {
     if (!f.has(n)) continue;
     const size_t i = size_t(n - 1);
-    const int64_t d = diff[i] = quantise(f.value(n) - recon[i], step_of(n, o.fap_quant));
+    const int64_t d = diff[i] = quantise(f.value(n) - recon[i], step[i]);
     if (d > r.pmax[i] || -d > r.pmin[i]) return false;
   }
   return true;
@@ -211,16 +213,15 @@ void FbaWriter::Impl::put_low_level(const Frame& f, bool intra) {
   for (int n = 3; n <= kNumFaps; ++n) {
     if (!f.has(n)) continue;
     const size_t i = size_t(n - 1);
-    const int step = step_of(n, o.fap_quant);
     if (intra) {
-      int64_t level = quantise(f.value(n), step);
+      int64_t level = quantise(f.value(n), step[i]);
       Model u(r.imax[i] + r.imin[i] + 1, false);
       a.encode(u, int(level + r.imin[i]));
-      recon[i] = double(level) * step;
+      recon[i] = double(level) * step[i];
     } else {
       const int64_t d = diff[i];  // fits() has just found it
       a.encode(pmodel[i], int(d + r.pmin[i]));
-      recon[i] += double(d) * step;
+      recon[i] += double(d) * step[i];
     }
   }
   a.flush();

@@ -274,6 +274,27 @@ TEST(FbaArith, AdaptiveModelsHalveAtTheMaximumTotal) {
   EXPECT_THROW(fap::fba::Model(fap::fba::kMaxTotal + 1, true), std::invalid_argument);
 }
 
+TEST(FbaArith, DivisionByMultiplicationIsExactForEveryTotal) {
+  // The coder divides length * cum (length <= 2^16, cum <= total) by the total by a
+  // multiplication: every quotient's edges, up to 2^16 and below 2^30.
+  for (int n = 1; n <= fap::fba::kMaxTotal; ++n) {
+    fap::fba::Model m(n, false);
+    const uint32_t top = std::min<uint32_t>(65536, ((uint32_t(1) << 30) - 1) / uint32_t(n));
+    for (uint32_t q : {uint32_t(1), uint32_t(n - 1), top / 2, top - 1, top})
+      for (uint32_t x : {q * uint32_t(n) - 1, q * uint32_t(n), q * uint32_t(n) + uint32_t(n) - 1}) {
+        if (x >= (uint32_t(1) << 30) || x / uint32_t(n) > 65536) continue;
+        ASSERT_EQ(m.divide(x), x / uint32_t(n)) << "x " << x << ", total " << n;
+      }
+  }
+  fap::fba::Model a(200, true);
+  for (int i = 0; i < 3000; ++i) {
+    a.update((i * 37) % 200);
+    const uint32_t t = uint32_t(a.total()), x = 65536 * t - 1 - uint32_t(i);
+    ASSERT_EQ(a.divide(x), x / t);
+    ASSERT_EQ(a.divide(t * 5 - 1), 4u);
+  }
+}
+
 TEST(Fba, StreamLongEnoughToHalveTheModels) {
   // 5,000 predictive planes of one FAP: its model's total passes 16383 and is halved.
   fap::Stream s = random_walk(5000, {3}, 2, 9);
