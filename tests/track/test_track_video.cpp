@@ -219,3 +219,39 @@ TEST_F(Franck, CommandWritesTheFapFileCurvesAndOverlay) {
   EXPECT_EQ(listing(d), (std::set<std::string>{"f.fap", "c.json", "o.mkv"}));
   if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
 }
+
+// The tracked stream written as FBA carries the same FAPs as the .fap file, each within half
+// a quantiser step (fap_quant 1: half the FAP's QP), frame for frame.
+TEST_F(Franck, CommandWritesFbaThatDecodesToTheFapFile) {
+  auto video = feri::data::find(Item::FranckVideo);
+  const fs::path d = temp_dir() / "cli-fba";
+  fs::create_directories(d);
+  for (const char* name : {"f.fap", "f.fba"}) {
+    CmdResult r = run("track " + video->string() + " --max-frames 24 --neutral-frame 5 -o " + (d / name).string());
+    ASSERT_EQ(r.status, 0) << r.output;
+  }
+  std::ifstream in(d / "f.fba", std::ios::binary);
+  ASSERT_EQ(in.get(), 0) << "f.fba starts with the FBA start code";
+  fap::Source ascii = fap::Source::open((d / "f.fap").string()), fba = fap::Source::open((d / "f.fba").string());
+  ASSERT_EQ(ascii.fba(), nullptr);
+  ASSERT_NE(fba.fba(), nullptr);
+  EXPECT_EQ(fba.header().rate, ascii.header().rate);
+  fap::Frame a, b;
+  int frames = 0, moving = 0;
+  while (ascii.next(a)) {
+    ASSERT_TRUE(fba.next(b)) << "the FBA stream ends at frame " << frames;
+    EXPECT_EQ(b.number, a.number);
+    ASSERT_EQ(b.mask, a.mask) << "frame " << a.number;
+    for (int n = 3; n <= fap::kNumFaps; ++n)
+      if (a.has(n)) {
+        EXPECT_LE(std::fabs(b.value(n) - a.value(n)), fap::fap_info(n).quant_step / 2.0)
+            << "frame " << a.number << ", FAP " << n << ": " << a.value(n) << " against " << b.value(n);
+        moving += a.value(n) != 0;
+      }
+    ++frames;
+  }
+  EXPECT_FALSE(fba.next(b)) << "the FBA stream has more frames than the .fap file";
+  EXPECT_EQ(frames, 24);
+  EXPECT_GT(moving, 100) << "the stretch moves the face";
+  if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
+}
