@@ -62,16 +62,17 @@ int main(int argc, char** argv) {
   fap::FbaOptions o;
 
   // fap_mask_type 0 (groups 1, 4-6, 9, 10), 3 (group 10's ears in full... and group 7),
-  // 1 (groups 2, 3, 8 in part); the same with 2.
-  fap::Stream masks = frames(6, {3, 5, 19, 20, 48, 49, 50, 51, 52, 65, 66, 67, 68}, wave);
-  ok &= write(dir, "mask_types_0_1_3", masks, o);
+  // 1 (groups 2, 3, 8 in part); the same FAPs with 2. Each pair of streams moves
+  // differently, so that no two expected dumps are the same.
+  const std::initializer_list<int> masked = {3, 5, 19, 20, 48, 49, 50, 51, 52, 65, 66, 67, 68};
+  ok &= write(dir, "mask_types_0_1_3", frames(6, masked, wave), o);
   o.partial_mask_type = 2;
-  ok &= write(dir, "mask_type_2", masks, o);
+  ok &= write(dir, "mask_type_2", frames(6, masked, [](int i, int n) { return wave(i + 6, n); }), o);
   o = {};
 
   ok &= write(dir, "new_ranges", frames(8, {3, 4, 31, 32}, wave), o);
   o.new_ranges = false;
-  ok &= write(dir, "default_ranges", frames(8, {3, 4, 31, 32}, wave), o);
+  ok &= write(dir, "default_ranges", frames(8, {3, 4, 31, 32}, [](int i, int n) { return 3 * wave(i, n); }), o);
   o = {};
 
   fap::Stream skip = frames(5, {3, 19}, wave);
@@ -97,8 +98,11 @@ int main(int argc, char** argv) {
     s.header.rate = fap::parse_rate(rate);
     ok &= write(dir, name, s, o);
   }
+  // A 30 fps stream without the frame rate: decoders read it as 25.
+  fap::Stream unrated = frames(3, {3, 19}, wave);
+  unrated.header.rate = {30, 1};
   o.frame_rate = false;
-  ok &= write(dir, "no_frame_rate", frames(3, {3}, wave), o);
+  ok &= write(dir, "no_frame_rate", unrated, o);
   o = {};
 
   fap::Stream high = frames(40, {3, 51}, wave);
