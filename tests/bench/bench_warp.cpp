@@ -4,10 +4,13 @@
 //    and, for reference, over the moving triangles only;
 //  - feri's warper on a face-like animation (vertices in the face ellipse move) and on a
 //    full-frame deformation (every interior vertex moves);
-//  - x264 encoding pre-rendered frames alone vs warp + encode, at the same preset.
+//  - x264 encoding pre-rendered frames alone vs warp + encode, at the same preset;
+//  - the fitted default face driven by a smile, by a smile with head motion, and by FAPs
+//    tracked from franck.mp4 in the setup (`feri track`; skipped without the video).
 // The synthetic scenes use a Delaunay mesh (tests/render/test_mesh.h) so that the warper is
 // measured on its own; the fitted-face benchmarks use the face template.
 // A summary with frames/s and ratios is printed at the end.
+#include "fap/fap.h"
 #include "render/data.h"
 #include "render/video.h"
 #include "render/composite.h"
@@ -21,6 +24,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
+#include <cstdlib>
 #include <ctime>
 #include <cstdio>
 #include <optional>
@@ -35,6 +39,7 @@ namespace {
 using feri::render::Tri;
 
 constexpr int kFrames = 64;  // distinct deformation frames, cycled
+constexpr int kTrackedFrames = 100;
 const char* kPreset = "veryfast";
 const char* const kPresets[] = {"veryfast", "medium"};  // the fitted-face pairs' presets, by argument
 
@@ -180,10 +185,31 @@ void BM_WarpAndEncode(benchmark::State& state) {
 }
 BENCHMARK(BM_WarpAndEncode)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 
+// FAPs tracked from the first kTrackedFrames frames (4 s) of franck.mp4 by `feri track` (resolved as
+// `feri render` resolves them), or none when the video is absent (scripts/setup fetches it).
+std::vector<fap::Frame> tracked_franck() {
+  const auto video = feri::data::find(feri::data::Item::FranckVideo);
+  if (!video) return {};
+  const std::string path = (std::filesystem::temp_directory_path() / ("feri-bench-franck-" + std::to_string(getpid()) + ".fap")).string();
+  const std::string cmd = std::string(FERI_BIN) + " track '" + video->string() + "' --max-frames " +
+                          std::to_string(kTrackedFrames) + " -o '" + path + "' > /dev/null 2>&1";
+  std::vector<fap::Frame> frames;
+  if (std::system(cmd.c_str()) == 0) {
+    fap::Source src = fap::Source::open(path);
+    fap::Resolver resolver;
+    fap::Frame f;
+    while (src.next(f)) frames.push_back(fap::expand_high_level(resolver.resolve(f)));
+  }
+  std::filesystem::remove(path);
+  return frames;
+}
+
 // The real thing: the default face fitted with the template mesh (render::default_face),
 // frames of a smile with the jaw opening, through Deformer + Compositor (eyes, mouth cavity).
 // With head motion (as tracked and player-written streams have), FAPs 48-50 (pitch, yaw,
 // roll) also move in every frame, so the whole head and the rings around it are warped.
+// Motion kTracked: the FAPs tracked from franck.mp4, head motion and all.
+enum Motion { kStill = 0, kHead = 1, kTracked = 2 };
 struct FaceScene {
   feri::render::FaceModel model;
   cv::Mat photo;
@@ -191,7 +217,7 @@ struct FaceScene {
   std::vector<Tri> tris;
   std::vector<fap::Frame> frames;
   std::vector<std::vector<cv::Point2f>> deformed;
-  explicit FaceScene(bool head_motion) {
+  explicit FaceScene(int motion) {
     std::optional<feri::render::LandmarkDetector> d;
     model = feri::render::default_face([&]() -> const feri::render::LandmarkDetector& {
       if (!d) d.emplace();
@@ -201,6 +227,12 @@ struct FaceScene {
     for (const auto& v : model.mesh.vertices) rest.push_back(v.p);
     for (const auto& t : model.mesh.triangles) tris.push_back(t.v);
     feri::render::Deformer def(model);
+    const bool head_motion = motion == kHead;
+    if (motion == kTracked) {
+      frames = tracked_franck();
+      for (const fap::Frame& f : frames) deformed.push_back(def.deform(f));
+      return;
+    }
     for (int i = 0; i < kFrames; ++i) {
       const double w = 0.5 - 0.5 * std::cos(2 * M_PI * i / kFrames);
       fap::Frame f;
@@ -217,9 +249,17 @@ struct FaceScene {
     }
   }
 };
-const FaceScene& face_scene(bool head_motion = false) {
-  static FaceScene still(false), moving(true);
-  return head_motion ? moving : still;
+const FaceScene& face_scene(int motion = kStill) {
+  static FaceScene still(kStill), moving(kHead);
+  if (motion != kTracked) return motion == kHead ? moving : still;
+  static FaceScene tracked(kTracked);
+  return tracked;
+}
+// Skips the tracked cases without franck.mp4; true when the scene has frames.
+bool have_frames(benchmark::State& state, const FaceScene& s) {
+  if (!s.frames.empty()) return true;
+  state.SkipWithError("franck.mp4 is absent or could not be tracked (scripts/setup fetches it)");
+  return false;
 }
 
 void BM_FaceBaselinePerTriangle(benchmark::State& state) {
@@ -236,51 +276,56 @@ BENCHMARK(BM_FaceBaselinePerTriangle)->Unit(benchmark::kMillisecond)->UseRealTim
 
 // Deformation (FAPs to vertices, thin-plate spline) + warp + eyes + mouth, per frame.
 void BM_FaceDeformComposite(benchmark::State& state) {
-  const FaceScene& s = face_scene(state.range(1));
+  const FaceScene& s = face_scene(int(state.range(1)));
+  if (!have_frames(state, s)) return;
   feri::render::Deformer def(s.model);
   feri::render::Compositor comp(s.model, s.photo, int(state.range(0)));
   std::vector<cv::Point2f> pts;
   cv::Mat out;
   int64_t n = 0;
+  const double cpu0 = process_cpu_seconds();
   for (auto _ : state) {
-    const fap::Frame& f = s.frames[size_t(n % kFrames)];
+    const fap::Frame& f = s.frames[size_t(n) % s.frames.size()];
     def.deform(f, pts);
     comp.render(pts, f, out);
     ++n;
   }
   set_fps(state, n);
+  state.counters["cpu_fps"] = double(n) / (process_cpu_seconds() - cpu0);  // all threads' CPU time
 }
 BENCHMARK(BM_FaceDeformComposite)
     ->ArgNames({"threads", "head"})
-    ->Args({1, 0})->Args({2, 0})->Args({1, 1})->Args({2, 1})
+    ->Args({1, 0})->Args({2, 0})->Args({1, 1})->Args({2, 1})->Args({1, 2})->Args({2, 2})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // x264 alone on the same fitted-face frames, rendered beforehand: the fair baseline for
 // BM_FaceRenderAndEncode (the encoder's speed depends on the content).
 void BM_FaceEncodeOnly(benchmark::State& state) {
-  const FaceScene& s = face_scene(state.range(0));
+  const FaceScene& s = face_scene(int(state.range(0)));
+  if (!have_frames(state, s)) return;
   feri::render::Deformer def(s.model);
   feri::render::Compositor comp(s.model, s.photo);
-  std::vector<cv::Mat> rendered(kFrames);
+  std::vector<cv::Mat> rendered(s.frames.size());
   std::vector<cv::Point2f> pts;
-  for (int i = 0; i < kFrames; ++i) {
+  for (size_t i = 0; i < s.frames.size(); ++i) {
     def.deform(s.frames[size_t(i)], pts);
     comp.render(pts, s.frames[size_t(i)], rendered[size_t(i)]);
     rendered[size_t(i)] = rendered[size_t(i)].clone();
   }
-  encode_frames(state, s.photo.size(), [&](int i) -> const cv::Mat& { return rendered[size_t(i % kFrames)]; },
+  encode_frames(state, s.photo.size(), [&](int i) -> const cv::Mat& { return rendered[size_t(i) % rendered.size()]; },
                 kPresets[state.range(1)]);
 }
 
 // The render loop of `feri render` on the fitted face, into H.264 at the same preset as BM_EncodeOnly.
 void BM_FaceRenderAndEncode(benchmark::State& state) {
-  const FaceScene& s = face_scene(state.range(0));
+  const FaceScene& s = face_scene(int(state.range(0)));
+  if (!have_frames(state, s)) return;
   feri::render::Deformer def(s.model);
   feri::render::Compositor comp(s.model, s.photo);
   std::vector<cv::Point2f> pts;
   cv::Mat frame;
   encode_frames(state, s.photo.size(), [&](int i) -> const cv::Mat& {
-    const fap::Frame& f = s.frames[size_t(i % kFrames)];
+    const fap::Frame& f = s.frames[size_t(i) % s.frames.size()];
     def.deform(f, pts);
     comp.render(pts, f, frame);
     return frame;
@@ -297,6 +342,8 @@ void BM_FaceRenderAndEncode(benchmark::State& state) {
 FACE_ENCODE_PAIR(0, 0);
 FACE_ENCODE_PAIR(1, 0);
 FACE_ENCODE_PAIR(1, 1);
+FACE_ENCODE_PAIR(2, 0);
+FACE_ENCODE_PAIR(2, 1);
 
 // Console output as usual, plus the fps of every run kept for the summary.
 class Reporter : public benchmark::ConsoleReporter {
@@ -344,14 +391,16 @@ int main(int argc, char** argv) {
     std::printf("fitted default face (%zu triangles):\n", face_scene().tris.size());
     std::printf("  baseline per-triangle warpAffine+mask: %8.0f\n", fbase);
   }
-  for (int head : {0, 1}) {
+  const char* const motions[] = {"still head ", "head moving", "tracked    "};
+  for (int head : {0, 1, 2}) {
     const std::string h = "/head:" + std::to_string(head);
     const double comp2 = get("BM_FaceDeformComposite/threads:2" + h), comp1 = get("BM_FaceDeformComposite/threads:1" + h);
+    const double cpu1 = get("BM_FaceDeformComposite/threads:1" + h, &rep.cpu_fps);
     if (comp2 > 0)
-      std::printf("  deform + composite, %s: %6.0f with 2 threads, %6.0f with 1\n", head ? "head moving" : "still head ",
-                  comp2, comp1);
+      std::printf("  deform + composite, %s: %6.0f with 2 threads, %6.0f with 1 (per CPU second: %.0f)\n",
+                  motions[head], comp2, comp1, cpu1);
   }
-  for (int head : {0, 1})
+  for (int head : {0, 1, 2})
     for (int preset : {0, 1}) {
       const std::string a = "/head:" + std::to_string(head) + "/preset:" + std::to_string(preset);
       const double alone = get("BM_FaceEncodeOnly" + a), all = get("BM_FaceRenderAndEncode" + a);
@@ -359,7 +408,7 @@ int main(int argc, char** argv) {
       if (alone > 0 && all > 0)
         std::printf("  %s, x264 %-8s alone %5.0f, deform + composite + x264 %5.0f = %3.0f%% of x264 alone "
                     "(per CPU second: %.0f, %.0f = %.0f%%)\n",
-                    head ? "head moving" : "still head ", kPresets[preset], alone, all, 100 * all / alone, cpu_alone,
+                    motions[head], kPresets[preset], alone, all, 100 * all / alone, cpu_alone,
                     cpu_all, 100 * cpu_all / cpu_alone);
     }
   benchmark::Shutdown();
