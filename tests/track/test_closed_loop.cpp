@@ -219,17 +219,12 @@ fap::Stream second_loop_stream() {
   });
 }
 const int kSecondLoopFaps[] = {3, 4, 51, 5, 52, 8, 55, 9, 56, 10, 57, 11, 58, 15, 21, 22, 35, 36, 37, 38, 61, 62, 63, 64};
-}  // namespace
 
-// The renderer's own landmark vertices, encoded as the tracker encodes its landmarks: what
-// the tracker reads with perfect landmarks, apart from the picture. Every FAP of the second
-// file is in the geometry; the lower lids read least (3.3/3.4 are the mean of two lid
-// landmarks of which the renderer moves one fully and the other only through the spline).
-TEST(ClosedLoop, RendererLandmarksEncodeBack) {
-  if (!feri::data::find(Item::DlibLandmarks)) GTEST_SKIP() << "dlib's shape predictor is absent (default face)";
+// `s` on the default face: the renderer's own landmark vertices (render::Deformer), encoded
+// as the tracker encodes its landmarks (neutral frame 0).
+fap::Stream encode_renderer_landmarks(const fap::Stream& s) {
   const auto [face, vertex] = renderer_face();
   const feri::render::Deformer dfm(face);
-  const fap::Stream s = second_loop_stream();
   feri::Track t;
   t.rate = {25, 1};
   t.size = {face.photo.width, face.photo.height};
@@ -246,6 +241,18 @@ TEST(ClosedLoop, RendererLandmarksEncodeBack) {
   const feri::Encoded enc = feri::encode_track(t, 0);
   fap::Stream back = s;
   for (size_t i = 0; i < s.frames.size(); ++i) back.frames[i] = enc.frames[i];
+  return back;
+}
+}  // namespace
+
+// The renderer's own landmark vertices, encoded as the tracker encodes its landmarks: what
+// the tracker reads with perfect landmarks, apart from the picture. Every FAP of the second
+// file is in the geometry; the lower lids read least (3.3/3.4 are the mean of two lid
+// landmarks of which the renderer moves one fully and the other only through the spline).
+TEST(ClosedLoop, RendererLandmarksEncodeBack) {
+  if (!feri::data::find(Item::DlibLandmarks)) GTEST_SKIP() << "dlib's shape predictor is absent (default face)";
+  const fap::Stream s = second_loop_stream();
+  const fap::Stream back = encode_renderer_landmarks(s);
   std::vector<Bar> bars;
   for (int k : kSecondLoopFaps) bars.push_back({k, 45, 0.7, 0.95});
   expect_recovered(s, back, bars, "renderer landmarks");
@@ -477,25 +484,8 @@ double expect_still(const fap::Stream& back, double bar, const char* tag) {
 // pitch included, so nothing of the head may reach the expression FAPs.
 TEST(ClosedLoop, HeadAloneEncodesAsHeadAlone) {
   if (!feri::data::find(Item::DlibLandmarks)) GTEST_SKIP() << "dlib's shape predictor is absent (default face)";
-  const auto [face, vertex] = renderer_face();
-  const feri::render::Deformer dfm(face);
   const fap::Stream s = head_alone_stream();
-  feri::Track t;
-  t.rate = {25, 1};
-  t.size = {face.photo.width, face.photo.height};
-  for (const fap::Frame& f0 : s.frames) {
-    fap::Frame f = f0;
-    for (int k = 3; k <= fap::kNumFaps; ++k)
-      if (!f.has(k)) f.set(k, 0);
-    const auto out = dfm.deform(f);
-    feri::TrackedFrame tf;
-    tf.found = true;
-    for (int v : vertex) tf.landmarks.push_back(out[size_t(v)]);
-    t.frames.push_back(tf);
-  }
-  const feri::Encoded enc = feri::encode_track(t, 0);
-  fap::Stream back = s;
-  for (size_t i = 0; i < s.frames.size(); ++i) back.frames[i] = enc.frames[i];
+  const fap::Stream back = encode_renderer_landmarks(s);
   expect_still(back, 10, "head alone, renderer landmarks");
   const Bar bars[] = {{48, 500, 0.95, 0.99}, {49, 500, 0.95, 0.99}, {50, 300, 0.95, 0.99}};
   expect_recovered(s, back, bars, "head alone, renderer landmarks");
