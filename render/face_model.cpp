@@ -1,5 +1,7 @@
 #include "render/face_model.h"
 
+#include <unistd.h>
+
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
@@ -7,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
+#include <thread>
 
 #include "render/fnv1a.h"
 #include "render/json_numbers.h"
@@ -239,8 +242,9 @@ FaceModel face_model_from_json(const std::string& text, const fs::path& json_pat
 
 void save_face_model(const FaceModel& m, const fs::path& json_path) {
   const std::string text = face_model_to_json(m, json_path);
+  // Unique per process and thread, as the cache's models are written by concurrent renders.
   fs::path tmp = json_path;
-  tmp += ".tmp";
+  tmp += ".tmp" + std::to_string(getpid()) + "-" + std::to_string(std::hash<std::thread::id>()(std::this_thread::get_id()));
   {
     std::ofstream out(tmp, std::ios::binary);
     out << text;

@@ -342,6 +342,9 @@ class AvWriter final : public VideoWriter {
     rate_ = av_rate(o.rate);
     const char* muxer = muxer_;
     check(avformat_alloc_output_context2(&fmt_, nullptr, muxer, path_.c_str()), path_, "cannot set up the muxer");
+    // The same frames make the same file (no random segment UID, date or muxer version), so
+    // that a batch's shards and re-runs can be compared byte for byte.
+    fmt_->flags |= AVFMT_FLAG_BITEXACT;
 
     const AVCodec* enc = codec_ == Codec::H264 ? avcodec_find_encoder_by_name("libx264")
                          : codec_ == Codec::Ffv1 ? avcodec_find_encoder(AV_CODEC_ID_FFV1)

@@ -33,6 +33,7 @@ Action setup_plot(CLI::App&);
 Action setup_track(CLI::App&);
 Action setup_fit(CLI::App&);
 Action setup_render(CLI::App&);
+Action setup_batch(CLI::App&);
 Action setup_train(CLI::App&);
 Action setup_eval(CLI::App&);
 

@@ -36,6 +36,7 @@ const Command kCommands[] = {
     {"convert", "Rewrite a FAP file in another dialect, policy or frame rate", LIGHT(setup_convert)},
     {"plot", "Draw FAP curves over time into a PNG picture", MEDIA(setup_plot)},
     {"render", "Render a FAP file on one or more faces into a video (H.264, FFV1) or frames (PNG, EXR)", MEDIA(setup_render)},
+    {"batch", "Render the jobs of a manifest (TSV or JSON Lines): checked up front, sharded, resumable; --slurm for a job array", MEDIA(setup_batch)},
     {"fit", "Fit the face mesh to a frontal neutral photo and write a face model (JSON)", MEDIA(setup_fit)},
     {"track", "Track a video of a real face and write its FAPs (.fap), edge curves and an overlay", MEDIA(setup_track)},
     {"train", "Learn the wrinkle model (FERI, Eigen FERI, SVR) from a performer video", MEDIA(setup_train)},

@@ -10,10 +10,13 @@
 
 namespace feri::tools {
 
-// "[#####.....]  1234/4800 frames  210 fps  0:17 left" on standard error, redrawn in place.
+// "[#####.....]  1234/4800 frames  210 fps  0:17 left" on standard error, redrawn in place
+// (another unit, such as "jobs", shows its rate per second: "jobs/s").
 class ProgressBar {
  public:
-  explicit ProgressBar(bool on) : on_(on), t0_(std::chrono::steady_clock::now()) {}
+  explicit ProgressBar(bool on, std::string unit = "frames")
+      : on_(on), unit_(std::move(unit)), rate_(unit_ == "frames" ? "fps" : unit_ + "/s"),
+        t0_(std::chrono::steady_clock::now()) {}
   void update(int64_t done, int64_t total) {
     if (!on_) return;
     const auto now = std::chrono::steady_clock::now();
@@ -28,13 +31,21 @@ class ProgressBar {
       std::string bar(size_t(fill), '#');
       bar.append(size_t(kWidth - fill), '.');
       const double left = fps > 0 ? double(total - done) / fps : 0;
-      std::snprintf(line, sizeof line, "\r[%s] %lld/%lld frames  %.0f fps  %d:%02d left ", bar.c_str(),
-                    static_cast<long long>(done), static_cast<long long>(total), fps, int(left) / 60, int(left) % 60);
+      std::snprintf(line, sizeof line, "\r[%s] %lld/%lld %s  %.*f %s  %d:%02d left ", bar.c_str(),
+                    static_cast<long long>(done), static_cast<long long>(total), unit_.c_str(), fps < 10 ? 2 : 0, fps,
+                    rate_.c_str(), int(left) / 60, int(left) % 60);
     } else {
-      std::snprintf(line, sizeof line, "\r%lld frames  %.0f fps ", static_cast<long long>(done), fps);
+      std::snprintf(line, sizeof line, "\r%lld %s  %.*f %s ", static_cast<long long>(done), unit_.c_str(), fps < 10 ? 2 : 0, fps,
+                    rate_.c_str());
     }
     std::fputs(line, stderr);
     drawn_ = true;
+  }
+  // Clears the bar's line, so that a message can be printed; the next update redraws it.
+  void clear() {
+    if (drawn_) std::fputs("\r\033[K", stderr);
+    drawn_ = false;
+    last_ = {};
   }
   void end() {
     if (drawn_) std::fputs("\n", stderr);
@@ -43,6 +54,7 @@ class ProgressBar {
 
  private:
   bool on_, drawn_ = false;
+  std::string unit_, rate_;
   std::chrono::steady_clock::time_point t0_, last_{};
 };
 

@@ -16,3 +16,7 @@ target_link_options(fuzz_face_model PRIVATE -fsanitize=fuzzer)
 add_executable(fuzz_fba_decoder fuzz_fba_decoder.cpp)
 target_link_libraries(fuzz_fba_decoder PRIVATE fap feri_warnings)
 target_link_options(fuzz_fba_decoder PRIVATE -fsanitize=fuzzer)
+# The batch manifest (`feri batch`: TSV or JSON Lines).
+add_executable(fuzz_batch_manifest fuzz_batch_manifest.cpp)
+target_link_libraries(fuzz_batch_manifest PRIVATE feri_model feri_warnings)
+target_link_options(fuzz_batch_manifest PRIVATE -fsanitize=fuzzer)
