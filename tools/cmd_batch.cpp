@@ -72,6 +72,12 @@ int print_slurm(const BatchArgs& a, const BatchPlan& plan) {
 }
 
 int run(const BatchArgs& a) {
+  BatchRunOptions o;
+  try {
+    if (!a.shard.empty()) o.shard = batch::parse_shard(a.shard);
+  } catch (const std::invalid_argument& e) {
+    throw Failure(e.what(), 2);
+  }
   const BatchPlan plan = plan_batch(a.manifest);
   if (!plan.errors.empty()) {
     std::fputs(batch::format_errors(a.manifest, plan.errors).c_str(), stderr);
@@ -81,12 +87,6 @@ int run(const BatchArgs& a) {
   if (a.check_only) {
     if (!a.quiet) std::fprintf(stderr, "feri: %s: %zu jobs, all checked\n", a.manifest.c_str(), plan.jobs.size());
     return 0;
-  }
-  BatchRunOptions o;
-  try {
-    if (!a.shard.empty()) o.shard = batch::parse_shard(a.shard);
-  } catch (const std::invalid_argument& e) {
-    throw Failure(e.what(), 2);
   }
   o.jobs = a.jobs;
   o.results = a.results.empty() ? default_results(plan.manifest, o.shard, !a.shard.empty()) : fs::path(a.results);
