@@ -53,11 +53,11 @@ int print_slurm(const BatchArgs& a, const BatchPlan& plan) {
   long long pixels = 0;
   for (const PlannedJob& p : plan.jobs) {
     frames[size_t(p.job.row % sp.tasks)] += p.declared_frames > 0 ? p.declared_frames : 25 * 60;
-    int w = 0, h = 0;
+    int w = 0, h = 0;  // without --size: a face a megapixel, more than most photos
     const long long px = std::sscanf(p.args.size.c_str(), "%dx%d", &w, &h) == 2 ? 1LL * w * h : 1000000LL;
     pixels = std::max(pixels, px * std::max<long long>(1, p.args.faces.size() + p.args.photos.size()));
   }
-  batch::plan_resources(sp, *std::max_element(frames.begin(), frames.end()), pixels);
+  batch::plan_resources(sp, *std::max_element(frames.begin(), frames.end()), pixels, (rows + sp.tasks - 1) / sp.tasks);
   const std::string script = batch::sbatch_script(sp);
   if (!a.submit) {
     std::fputs(script.c_str(), stdout);

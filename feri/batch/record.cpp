@@ -39,7 +39,7 @@ std::string InputsHash::hex() const {
 }
 
 fs::path record_path(const fs::path& output) {
-  return output.parent_path() / ("." + output.filename().string() + ".feri-batch");
+  return output.parent_path() / std::string(".").append(output.filename().string()).append(".feri-batch");
 }
 
 namespace {
@@ -72,7 +72,8 @@ void write_record(const fs::path& output, const std::string& inputs, bool sequen
   const fs::path path = record_path(output);
   // Unique per process and thread: shards and workers never share a temporary file.
   fs::path tmp = path;
-  tmp += "." + std::to_string(getpid()) + "-" + std::to_string(std::hash<std::thread::id>()(std::this_thread::get_id()));
+  tmp += std::string(".").append(std::to_string(getpid())).append("-").append(
+      std::to_string(std::hash<std::thread::id>()(std::this_thread::get_id())));
   {
     std::ofstream out(tmp, std::ios::binary);
     out << r.dump() << "\n";

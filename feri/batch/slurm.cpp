@@ -7,23 +7,27 @@ namespace feri::batch {
 
 namespace {
 
-// From `feri batch` runs on 2 cores (the figures are in the commit that set them): a
-// render's resident memory is a base (libraries, the dlib model when fitting) plus a few
-// pictures' worth per output pixel; throughput per core, kept low for slower nodes.
-constexpr double kBaseMb = 400;
-constexpr double kMbPerMegapixel = 120;
-constexpr double kFramesPerCoreSecond = 40;
-constexpr double kSafety = 2;  // Slurm kills a task at its limits: room for slower nodes
+// From renders of the default face on 2 cores (the figures are in the commit that set
+// them): resident memory grows with the output picture; the CPU time with the frames, their
+// size, and each job's set-up (loading its faces, opening its encoder).
+constexpr double kBaseMb = 150;          // the program, its libraries, the mesh
+constexpr double kJobMb = 20;            // one render beyond its pictures
+constexpr double kMbPerMegapixel = 180;  // pictures in flight, per megapixel of output
+constexpr double kCpuSecondsPerMegapixelFrame = 0.06;
+constexpr double kCpuSecondsPerJob = 0.25;
+// Slurm kills a task at its limits: room for slower nodes and fuller ones.
+constexpr double kMemorySafety = 1.5, kTimeSafety = 3;
 
 }  // namespace
 
-void plan_resources(SlurmPlan& plan, long long frames, long long pixels) {
+void plan_resources(SlurmPlan& plan, long long frames, long long pixels, int jobs) {
   plan.jobs_per_task = std::max(1, plan.jobs_per_task);
   plan.cpus_per_task = std::max(plan.cpus_per_task, plan.jobs_per_task);
-  const double mb = (kBaseMb + kMbPerMegapixel * double(pixels) / 1e6) * plan.jobs_per_task * kSafety;
+  const double megapixels = double(pixels) / 1e6;
+  const double mb = (kBaseMb + plan.jobs_per_task * (kJobMb + kMbPerMegapixel * megapixels)) * kMemorySafety;
   plan.memory_mb = int(std::ceil(mb / 256) * 256);
-  const double seconds = double(frames) / (kFramesPerCoreSecond * plan.cpus_per_task) * kSafety;
-  plan.minutes = std::max(10, int(std::ceil(seconds / 60)) + 5);  // + start-up and fits
+  const double cpu_seconds = double(frames) * kCpuSecondsPerMegapixelFrame * megapixels + jobs * kCpuSecondsPerJob;
+  plan.minutes = std::max(10, int(std::ceil(cpu_seconds * kTimeSafety / plan.cpus_per_task / 60)) + 5);  // + start-up, fits
 }
 
 std::string shell_quote(const std::string& s) {
@@ -51,8 +55,8 @@ std::string sbatch_script(const SlurmPlan& p) {
        " --shard \"$SLURM_ARRAY_TASK_ID/" + n + "\" --jobs " + std::to_string(p.jobs_per_task) +
        " --results " + shell_quote(p.results.string()) + "/" + shell_quote(stem + ".shard-") +
        "\"$SLURM_ARRAY_TASK_ID\"" + shell_quote("-of-" + n + ".results.jsonl");
-  for (const std::string& a : p.batch_args) s += " " + shell_quote(a);
-  return s + "\n";
+  for (const std::string& a : p.batch_args) s.append(" ").append(shell_quote(a));
+  return s.append("\n");
 }
 
 }  // namespace feri::batch

@@ -20,9 +20,9 @@ struct SlurmPlan {
   std::vector<std::string> batch_args;  // further `feri batch` options (--fit-cache ...)
 };
 
-// Resources of one task from the shard's work: frames is the most frames of any one
-// shard, width*height the largest output picture.
-void plan_resources(SlurmPlan& plan, long long frames, long long pixels);
+// Resources of one task from the largest shard's work: its frames and jobs, and the
+// largest output picture (width * height).
+void plan_resources(SlurmPlan& plan, long long frames, long long pixels, int jobs);
 
 std::string sbatch_script(const SlurmPlan& plan);
 

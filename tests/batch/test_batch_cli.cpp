@@ -16,37 +16,17 @@
 #include <thread>
 #include <vector>
 
+#include "tests/batch/batch_test.h"
+
 namespace fs = std::filesystem;
+using namespace batch_test;
 
 namespace {
-
-struct Outcome {
-  int status = -1;
-  std::string out;
-  bool ok() const { return WIFEXITED(status) && WEXITSTATUS(status) == 0; }
-  int code() const { return WIFEXITED(status) ? WEXITSTATUS(status) : -1; }
-};
-
-Outcome sh(const std::string& cmd) {
-  Outcome r;
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  char buf[4096];
-  while (size_t n = fread(buf, 1, sizeof buf, p)) r.out.append(buf, n);
-  r.status = pclose(p);
-  return r;
-}
 
 std::string q(const fs::path& p) {
   std::string s(1, '\'');
   s.append(p.string()).append(1, '\'');
   return s;
-}
-
-std::string read(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 std::vector<nlohmann::json> results(const fs::path& p) {
@@ -58,15 +38,6 @@ std::vector<nlohmann::json> results(const fs::path& p) {
 
 int count(const std::vector<nlohmann::json>& rs, const std::string& status) {
   return int(std::count_if(rs.begin(), rs.end(), [&](const auto& r) { return r["status"] == status; }));
-}
-
-// A FAP file of `frames` frames opening the jaw and back, `phase` apart from the others.
-void write_fap(const fs::path& p, int frames, int phase) {
-  std::ofstream o(p);
-  o << "2.1 jaw 25 " << frames << "\n";
-  std::string mask;
-  for (int i = 1; i <= 68; ++i) mask += std::string(i > 1 ? " " : "") + (i == 3 || i == 4 ? "1" : "0");
-  for (int k = 0; k < frames; ++k) o << mask << "\n" << k << " " << ((k + phase) % 20) * 20 << " " << (k % 7) * 10 << "\n";
 }
 
 class BatchCli : public ::testing::Test {

@@ -150,7 +150,7 @@ TEST(Slurm, TheScriptRunsOneShardPerArrayTask) {
   p.tasks = 8;
   p.jobs_per_task = 2;
   p.batch_args = {"--fit-cache", "/data/faces"};
-  plan_resources(p, 25 * 60 * 100, 640 * 480);
+  plan_resources(p, 25 * 60 * 100, 640 * 480, 100);
   const std::string s = sbatch_script(p);
   EXPECT_NE(s.find("#SBATCH --array=0-7\n"), std::string::npos) << s;
   EXPECT_NE(s.find("#SBATCH --cpus-per-task=2\n"), std::string::npos) << s;
@@ -160,6 +160,10 @@ TEST(Slurm, TheScriptRunsOneShardPerArrayTask) {
   EXPECT_GT(p.memory_mb, 0);
   EXPECT_GE(p.minutes, 10);
   SlurmPlan longer = p;
-  plan_resources(longer, 25 * 60 * 1000, 640 * 480);
+  plan_resources(longer, 25 * 60 * 1000, 640 * 480, 100);
   EXPECT_GT(longer.minutes, p.minutes);  // more frames a shard, more time
+  SlurmPlan bigger = p;
+  plan_resources(bigger, 25 * 60 * 100, 3840 * 2160, 100);
+  EXPECT_GT(bigger.memory_mb, p.memory_mb);  // larger pictures, more memory
+  EXPECT_GT(bigger.minutes, p.minutes);
 }

@@ -13,39 +13,12 @@
 #include <string>
 #include <thread>
 
+#include "tests/batch/batch_test.h"
+
 namespace fs = std::filesystem;
+using namespace batch_test;
 
 namespace {
-
-struct Outcome {
-  int status = -1;
-  std::string out;
-  bool ok() const { return WIFEXITED(status) && WEXITSTATUS(status) == 0; }
-};
-
-Outcome sh(const std::string& cmd) {
-  Outcome r;
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  char buf[4096];
-  while (size_t n = fread(buf, 1, sizeof buf, p)) r.out.append(buf, n);
-  r.status = pclose(p);
-  return r;
-}
-
-std::string read(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-void write_fap(const fs::path& p, int frames, int phase) {
-  std::ofstream o(p);
-  o << "2.1 jaw 25 " << frames << "\n";
-  std::string mask;
-  for (int i = 1; i <= 68; ++i) mask += std::string(i > 1 ? " " : "") + (i == 3 ? "1" : "0");
-  for (int k = 0; k < frames; ++k) o << mask << "\n" << k << " " << ((k + phase) % 20) * 20 << "\n";
-}
 
 class BatchSlurm : public ::testing::Test {
  protected:

@@ -11,35 +11,25 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "tests/batch/batch_test.h"
+
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
 namespace {
 
-std::string run(const std::string& cmd, int* status = nullptr) {
-  std::string out;
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  char buf[4096];
-  while (size_t n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
-  const int s = pclose(p);
-  if (status) *status = s;
-  return out;
-}
-
 const fs::path kExample = fs::path(FERI_EXAMPLES_DIR) / "k8s-indexed-job.yaml";
 
 // The YAML as JSON; null (and the reason in `why`) where python3-yaml is missing.
 json load_yaml(std::string& why) {
-  int status = 0;
-  const std::string out = run(
+  const batch_test::Outcome r = batch_test::sh(
       "python3 -c 'import json, sys, yaml; print(json.dumps(yaml.safe_load(open(sys.argv[1]))))' '" +
-          kExample.string() + "'",
-      &status);
-  if (status != 0) {
-    why = out;
+          kExample.string() + "'");
+  if (!r.ok()) {
+    why = r.out;
     return nullptr;
   }
-  return json::parse(out);
+  return json::parse(r.out);
 }
 
 }  // namespace
@@ -76,10 +66,7 @@ TEST(KubernetesExample, IsAnIndexedJobWhosePodsRunOneShardEach) {
     std::ofstream m(data / "jobs.tsv");
     m << "fap\toutput\toptions\n";
     for (int i = 0; i < n + 2; ++i) {
-      std::string mask;
-      for (int k = 1; k <= 68; ++k) mask += std::string(k > 1 ? " " : "") + (k == 3 ? "1" : "0");
-      std::ofstream f(data / std::string("u").append(std::to_string(i)).append(".fap"));
-      f << "2.1 u 25 2\n" << mask << "\n0 " << i * 50 << "\n" << mask << "\n1 0\n";
+      batch_test::write_fap(data / std::string("u").append(std::to_string(i)).append(".fap"), 2, i);
       m << "u" << i << ".fap\tout/u" << i << ".mkv\t--size 48x56\n";
     }
   }
@@ -87,10 +74,9 @@ TEST(KubernetesExample, IsAnIndexedJobWhosePodsRunOneShardEach) {
   for (size_t at; (at = local.find("/data")) != std::string::npos;) local.replace(at, 5, data.string());
   const std::string bin_dir = fs::path(FERI_BIN).parent_path().string();
   for (int i = 0; i < n; ++i) {
-    int status = 0;
-    const std::string out =
-        run("PATH='" + bin_dir + "':\"$PATH\" JOB_COMPLETION_INDEX=" + std::to_string(i) + " sh -c '" + local + "'", &status);
-    EXPECT_EQ(status, 0) << "index " << i << ": " << out;
+    const batch_test::Outcome r = batch_test::sh("PATH='" + bin_dir + "':\"$PATH\" JOB_COMPLETION_INDEX=" +
+                                                 std::to_string(i) + " sh -c '" + local + "'");
+    EXPECT_TRUE(r.ok()) << "index " << i << ": " << r.out;
   }
   for (int i = 0; i < n + 2; ++i) EXPECT_TRUE(fs::exists(data / "out" / std::string("u").append(std::to_string(i)).append(".mkv"))) << i;
   int lines = 0;
