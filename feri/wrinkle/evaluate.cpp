@@ -2,11 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 #include <vector>
 
 #include "feri/track/head_pose.h"
+#include "feri/track/landmark_geometry.h"
 #include "feri/wrinkle/masks.h"
 #include "feri/wrinkle/performer.h"
 #include "render/composite.h"
@@ -52,10 +54,82 @@ double masked_psnr(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask) {
   return mse > 0 ? 10 * std::log10(255.0 * 255.0 / mse) : 99.0;
 }
 
+double masked_l1(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask) {
+  const int n = cv::countNonZero(mask);
+  return n == 0 ? 0 : cv::norm(a, b, cv::NORM_L1, mask) / n;
+}
+
 namespace {
 
 std::string range_text(int64_t first, int64_t end) {
   return std::to_string(first) + ":" + (end < 0 ? std::string() : std::to_string(end));
+}
+
+// dlib's landmarks of the largest face (empty when none is found).
+std::vector<cv::Point2f> dlib_landmarks(const render::LandmarkDetector& detector, const cv::Mat& bgr) {
+  const std::vector<render::DetectedFace> faces = detector.detect(bgr);
+  if (faces.empty()) return {};
+  return detector.stable_landmarks(bgr, faces[0].box);
+}
+
+// Mean distance of a's landmarks mapped by s to b's, in % of b's inter-ocular distance.
+double landmark_distance(const std::vector<cv::Point2f>& a, const Similarity& s, const std::vector<cv::Point2f>& b) {
+  double sum = 0;
+  for (size_t k = 0; k < a.size(); ++k) {
+    const cv::Point2f d = s(a[k]) - b[k];
+    sum += std::hypot(double(d.x), double(d.y));
+  }
+  return 100 * sum / double(a.size()) / inter_ocular(b);
+}
+
+// One frame: the real image aligned to the render and the scores (face-region measures of
+// the render with the wrinkles). fallback aligns the real frame when dlib misses a face.
+struct Compared {
+  FrameScore score;
+  cv::Mat real;
+};
+
+Compared compare(const render::LandmarkDetector& detector, const cv::Mat& img, const cv::Mat& geo, const cv::Mat& wr,
+                 const CurvePoints& curves, const Similarity& fallback) {
+  Compared c;
+  FrameScore& f = c.score;
+  const std::vector<cv::Point2f> lr = dlib_landmarks(detector, img), lg = dlib_landmarks(detector, geo);
+  Similarity s = fallback;
+  f.landmarks = std::numeric_limits<double>::quiet_NaN();
+  if (lr.size() == lg.size() && !lr.empty()) {
+    s = fit_similarity(lr, lg, rigid_landmarks());
+    f.landmarks = landmark_distance(lr, s, lg);
+  }
+  cv::warpAffine(img, c.real, cv::Mat(s.matrix()), img.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  const Masks m = make_masks(curves, img.size());
+  cv::Mat g0, g1, g2;
+  cv::cvtColor(c.real, g0, cv::COLOR_BGR2GRAY);
+  cv::cvtColor(geo, g1, cv::COLOR_BGR2GRAY);
+  cv::cvtColor(wr, g2, cv::COLOR_BGR2GRAY);
+  f.face_ssim = masked_ssim(g0, g2, m.F);
+  f.face_psnr = masked_psnr(g0, g2, m.F);
+  f.face_l1 = masked_l1(g0, g2, m.F);
+  f.ssim_geometry = masked_ssim(g0, g1, m.W);
+  f.ssim_wrinkles = masked_ssim(g0, g2, m.W);
+  f.psnr_geometry = masked_psnr(g0, g1, m.W);
+  f.psnr_wrinkles = masked_psnr(g0, g2, m.W);
+  return c;
+}
+
+FrameScore mean_of(const std::vector<FrameScore>& v) {
+  FrameScore m{-1, 0, 0, 0, 0, 0, 0, 0, 0};
+  int lm = 0;
+  for (const FrameScore& f : v) {
+    if (!std::isnan(f.landmarks)) m.landmarks += f.landmarks, ++lm;
+    m.face_ssim += f.face_ssim, m.face_psnr += f.face_psnr, m.face_l1 += f.face_l1;
+    m.ssim_geometry += f.ssim_geometry, m.ssim_wrinkles += f.ssim_wrinkles;
+    m.psnr_geometry += f.psnr_geometry, m.psnr_wrinkles += f.psnr_wrinkles;
+  }
+  const double n = double(v.size());
+  m.landmarks = lm ? m.landmarks / lm : std::numeric_limits<double>::quiet_NaN();
+  m.face_ssim /= n, m.face_psnr /= n, m.face_l1 /= n;
+  m.ssim_geometry /= n, m.ssim_wrinkles /= n, m.psnr_geometry /= n, m.psnr_wrinkles /= n;
+  return m;
 }
 
 }  // namespace
@@ -84,7 +158,7 @@ Evaluation evaluate(const std::string& video, std::shared_ptr<const WrinkleModel
   const std::vector<cv::Point2f>& nlm = track.frames[size_t(perf.neutral)].landmarks;
   fap::Resolver resolver(fap::Policy::Zero);
   std::vector<cv::Point2f> d;
-  cv::Mat img, geo, wr, real, g0, g1, g2, w;
+  cv::Mat img, geo, wr;
   Evaluation ev;
   const int64_t total = (end - o.first + o.every - 1) / o.every;
   const int64_t sample_step = std::max<int64_t>(1, total / std::max(1, o.samples));
@@ -94,33 +168,25 @@ Evaluation evaluate(const std::string& video, std::shared_ptr<const WrinkleModel
     const TrackedFrame& tf = track.frames[size_t(i)];
     if (!tf.found || perf.faps[size_t(i)].mask.none()) continue;
     fap::Frame g = fap::expand_high_level(resolver.resolve(perf.faps[size_t(i)]));
-    const fap::FapGroup& head = fap::fap_group(fap::kHeadGroup);
-    for (int k = head.first; k <= head.last; ++k) g.v[size_t(k - 1)] = 0;  // compared in the neutral pose
-    const Similarity s = fit_similarity(tf.landmarks, nlm, rigid_landmarks());
-    const cv::Matx23d m(s.a, -s.b, s.tx, s.b, s.a, s.ty);
-    cv::warpAffine(img, real, cv::Mat(m), img.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    if (!o.pose) {
+      const fap::FapGroup& head = fap::fap_group(fap::kHeadGroup);
+      for (int k = head.first; k <= head.last; ++k) g.v[size_t(k - 1)] = 0;
+    }
     deformer.deform(g, d);
     comp.render(d, g, geo);
     wrinkled.render(d, g, wr);
-    wrinkle_mask(mesh_curves(face.mesh, d), img.size(), {0, 0, img.cols, img.rows}, w);
-    if (cv::countNonZero(w) == 0) continue;
-    cv::cvtColor(real, g0, cv::COLOR_BGR2GRAY);
-    cv::cvtColor(geo, g1, cv::COLOR_BGR2GRAY);
-    cv::cvtColor(wr, g2, cv::COLOR_BGR2GRAY);
-    const FrameScore f{i, masked_ssim(g0, g1, w), masked_ssim(g0, g2, w), masked_psnr(g0, g1, w), masked_psnr(g0, g2, w)};
-    ev.mean.ssim_geometry += f.ssim_geometry;
-    ev.mean.ssim_wrinkles += f.ssim_wrinkles;
-    ev.mean.psnr_geometry += f.psnr_geometry;
-    ev.mean.psnr_wrinkles += f.psnr_wrinkles;
-    ev.better += f.ssim_wrinkles > f.ssim_geometry;
-    if (ev.frames % sample_step == 0 && o.on_sample) o.on_sample(f, real, geo, wr);
-    ++ev.frames;
+    const CurvePoints curves = mesh_curves(face.mesh, d);
+    Compared c = compare(detector, img, geo, wr, curves, fit_similarity(tf.landmarks, nlm, rigid_landmarks()));
+    c.score.frame = i;
+    ev.scores.push_back(c.score);
+    ev.better += c.score.ssim_wrinkles > c.score.ssim_geometry;
+    ev.landmark_frames += !std::isnan(c.score.landmarks);
+    if ((ev.frames() - 1) % sample_step == 0 && o.on_sample) o.on_sample(c.score, c.real, geo, wr);
     if (o.progress) o.progress(i + 1 - o.first, end - o.first);
   }
-  if (ev.frames == 0)
+  if (ev.scores.empty())
     throw std::runtime_error(video + ": no evaluable frames (no face tracked) in " + range_text(o.first, o.end));
-  const int n = ev.frames;
-  ev.mean = {-1, ev.mean.ssim_geometry / n, ev.mean.ssim_wrinkles / n, ev.mean.psnr_geometry / n, ev.mean.psnr_wrinkles / n};
+  ev.mean = mean_of(ev.scores);
   return ev;
 }
 

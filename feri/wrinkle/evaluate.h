@@ -1,7 +1,8 @@
-// The measures of the wrinkle model, and its evaluation on held-out frames of a performer
-// video (what `feri eval` runs): the performer's neutral frame rendered with each frame's
-// tracked FAPs, with and without the wrinkle model, against the real frame stabilised to
-// the neutral pose, in the wrinkle region.
+// The measures of the wrinkle model, and the self-reenactment evaluation on held-out frames
+// of a performer video (what `feri eval` runs): the performer's neutral frame animated by
+// each frame's tracked FAPs, with and without the wrinkle model, against the real frame.
+// FAPs carry no translation, so each real frame is first aligned to its render by the
+// similarity of the stable landmarks (dlib on both).
 #pragma once
 
 #include <Eigen/Dense>
@@ -10,6 +11,7 @@
 #include <memory>
 #include <opencv2/core.hpp>
 #include <string>
+#include <vector>
 
 #include "feri/wrinkle/wrinkle_layer.h"
 #include "feri/wrinkle/wrinkle_model.h"
@@ -25,29 +27,41 @@ double correlation(const Eigen::VectorXf& a, const Eigen::VectorXf& b);
 double masked_ssim(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask);
 // PSNR in dB over the mask's pixels (0 for an empty mask, 99 for identical pixels).
 double masked_psnr(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask);
+// Mean absolute difference over the mask's pixels (0 for an empty mask).
+double masked_l1(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask);
 
-// One frame's scores: geometry only, and with the wrinkles.
+// One frame's scores. Luminance 0..255 throughout. The face region is inside the render's
+// face outline, the wrinkle region that minus the brows, eyes, nose and mouth.
 struct FrameScore {
   int64_t frame = 0;
-  double ssim_geometry = 0, ssim_wrinkles = 0, psnr_geometry = 0, psnr_wrinkles = 0;
+  // Mean distance of the 68 landmarks, real (aligned) to rendered, in % of the rendered
+  // inter-ocular distance; NaN when dlib finds no face in one of the two.
+  double landmarks = 0;
+  double face_ssim = 0, face_psnr = 0, face_l1 = 0;  // the render with the wrinkles, face region
+  double ssim_geometry = 0, ssim_wrinkles = 0, psnr_geometry = 0, psnr_wrinkles = 0;  // wrinkle region
 };
 
 struct EvalOptions {
   int64_t first = 950, end = -1;  // held-out frames [first, end); end < 0: to the end of the video
   int every = 1;                  // every Nth frame
   WrinkleOptions wrinkles;        // the wrinkle layer as `feri render --feri` draws it
+  // Render the head rotation FAPs too (false: every frame in the neutral pose, the real one
+  // aligned to it by the similarity alone).
+  bool pose = true;
   int samples = 4;                // frames passed to on_sample, spread evenly over the range
   std::function<void(int64_t done, int64_t total)> track_progress, progress;
   std::function<void()> on_start;  // tracked and fitted: the frames are compared next
-  // A sampled frame: its scores and the stabilised real frame, the render without and with
+  // A sampled frame: its scores and the aligned real frame, the render without and with
   // the wrinkles (BGR, the video's size).
   std::function<void(const FrameScore&, const cv::Mat& real, const cv::Mat& geometry, const cv::Mat& wrinkles)> on_sample;
 };
 
 struct Evaluation {
-  int frames = 0;  // frames compared
-  int better = 0;  // of which the wrinkles raised the SSIM
-  FrameScore mean;
+  std::vector<FrameScore> scores;  // every compared frame, in order
+  int better = 0;                  // frames where the wrinkles raised the wrinkle-region SSIM
+  int landmark_frames = 0;         // frames with landmarks on both (the landmark mean's count)
+  FrameScore mean;                 // frame -1; landmarks NaN when no frame had them
+  int frames() const { return int(scores.size()); }
 };
 
 // Throws std::runtime_error subclasses naming the video on bad input, and when no frame of

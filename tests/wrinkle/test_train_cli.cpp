@@ -175,10 +175,11 @@ TEST_F(TrainCli, DefaultModelIsTrainedOnFirstUseAndCached) {
   std::printf("%s", out().substr(mean_row).c_str());
   // And the geometry alone, the tracker's fidelity on a real video: the performer's neutral
   // frame animated by his tracked FAPs against his real frames.
-  // The mean row: "mean", then SSIM without and with wrinkles, then the PSNRs.
+  // The mean row: "mean", the landmark distance, face SSIM, PSNR, L1, then the wrinkle
+  // region's SSIM without and with wrinkles, then its PSNRs.
   std::istringstream row(out().substr(mean_row));
   std::string label;
-  double geometry_ssim = 0;
-  ASSERT_TRUE(row >> label >> geometry_ssim) << out();
+  double landmarks = 0, face_ssim = 0, face_psnr = 0, face_l1 = 0, geometry_ssim = 0;
+  ASSERT_TRUE(row >> label >> landmarks >> face_ssim >> face_psnr >> face_l1 >> geometry_ssim) << out();
   EXPECT_GE(geometry_ssim, 0.75) << out();
 }
