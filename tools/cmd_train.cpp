@@ -19,8 +19,8 @@ struct TrainArgs {
   int64_t neutral = -1;
   int components = 23, folds = 3;
   double variance = 0;
-  std::string align = "curves";
-  bool no_eri = false, quiet = false, progress = false;
+  std::string align = "render";
+  bool neutral_pose = false, no_eri = false, quiet = false, progress = false;
 };
 
 // "A:B", "A:" (to the end) or ":B".
@@ -51,6 +51,8 @@ int run_train(const TrainArgs& a) {
   o.train.svr.folds = a.folds;
   o.train.eri_baseline = !a.no_eri;
   o.train.ratio.align = a.align == "curves";
+  o.train.render_mesh = a.align == "render";
+  o.pose = !a.neutral_pose;
   const bool show = a.progress || (!a.quiet && isatty(2));
   std::string stage;
   std::optional<ProgressBar> bar;
@@ -107,9 +109,10 @@ Action setup_train(CLI::App& app) {
   app.add_option("--variance", a->variance, "Instead: the fewest components explaining this fraction (0..1)")
       ->check(CLI::Range(0.0, 1.0));
   app.add_option("--folds", a->folds, "Cross-validation folds for the SVR hyper-parameters (default 3)")->check(CLI::Range(2, 20));
+  app.add_flag("--neutral-pose", a->neutral_pose, "With --align render: the renders in the neutral pose (for `feri eval --neutral-pose`)");
   app.add_flag("--no-eri", a->no_eri, "Skip the rigid ERI baseline comparison");
-  app.add_option("--align", a->align, "FERI alignment to the neutral frame: curves (default: the seven curves, refined by a smooth optical flow) or none (pose only)")
-      ->check(CLI::IsMember({"curves", "none"}));
+  app.add_option("--align", a->align, "How a frame's skin is matched to the neutral frame's: render (default: through the render of its FAPs, the frame aligned to it by the rigid landmarks, so that the model also learns the texture's shift the deformation misses), curves (the seven curves, refined by a smooth optical flow) or none (pose only)")
+      ->check(CLI::IsMember({"render", "curves", "none"}));
   app.add_flag("--progress", a->progress, "Show the progress bar even when standard error is not a terminal");
   app.add_flag("-q,--quiet", a->quiet, "No progress bar and no summary");
   return [a] { return run_train(*a); };

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 #include <vector>
@@ -11,6 +12,7 @@
 #include "feri/track/landmark_geometry.h"
 #include "feri/wrinkle/masks.h"
 #include "feri/wrinkle/performer.h"
+#include "feri/wrinkle/ratio_image.h"
 #include "render/composite.h"
 #include "render/deform.h"
 #include "render/video.h"
@@ -60,16 +62,30 @@ double masked_l1(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask) {
 }
 
 namespace {
-
-std::string range_text(int64_t first, int64_t end) {
-  return std::to_string(first) + ":" + (end < 0 ? std::string() : std::to_string(end));
-}
-
 // dlib's landmarks of the largest face (empty when none is found).
 std::vector<cv::Point2f> dlib_landmarks(const render::LandmarkDetector& detector, const cv::Mat& bgr) {
   const std::vector<render::DetectedFace> faces = detector.detect(bgr);
   if (faces.empty()) return {};
   return detector.stable_landmarks(bgr, faces[0].box);
+}
+}  // namespace
+
+RenderAlignment align_to_render(const render::LandmarkDetector& detector, const cv::Mat& real, const cv::Mat& render,
+                                const Similarity& fallback) {
+  RenderAlignment a;
+  a.similarity = fallback;
+  std::vector<cv::Point2f> lr = dlib_landmarks(detector, real), lg = dlib_landmarks(detector, render);
+  if (lr.empty() || lr.size() != lg.size()) return a;
+  a.similarity = fit_similarity(lr, lg, rigid_landmarks());
+  a.real = std::move(lr);
+  a.render = std::move(lg);
+  return a;
+}
+
+namespace {
+
+std::string range_text(int64_t first, int64_t end) {
+  return std::to_string(first) + ":" + (end < 0 ? std::string() : std::to_string(end));
 }
 
 // Mean distance of a's landmarks mapped by s to b's, in % of b's inter-ocular distance.
@@ -83,23 +99,17 @@ double landmark_distance(const std::vector<cv::Point2f>& a, const Similarity& s,
 }
 
 // One frame: the real image aligned to the render and the scores (face-region measures of
-// the render with the wrinkles). fallback aligns the real frame when dlib misses a face.
+// the render with the wrinkles).
 struct Compared {
   FrameScore score;
   cv::Mat real;
 };
 
-Compared compare(const render::LandmarkDetector& detector, const cv::Mat& img, const cv::Mat& geo, const cv::Mat& wr,
-                 const CurvePoints& curves, const Similarity& fallback) {
+Compared compare(const RenderAlignment& a, const cv::Mat& img, const cv::Mat& geo, const cv::Mat& wr, const CurvePoints& curves) {
   Compared c;
   FrameScore& f = c.score;
-  const std::vector<cv::Point2f> lr = dlib_landmarks(detector, img), lg = dlib_landmarks(detector, geo);
-  Similarity s = fallback;
-  f.landmarks = std::numeric_limits<double>::quiet_NaN();
-  if (lr.size() == lg.size() && !lr.empty()) {
-    s = fit_similarity(lr, lg, rigid_landmarks());
-    f.landmarks = landmark_distance(lr, s, lg);
-  }
+  const Similarity& s = a.similarity;
+  f.landmarks = a.real.empty() ? std::numeric_limits<double>::quiet_NaN() : landmark_distance(a.real, s, a.render);
   cv::warpAffine(img, c.real, cv::Mat(s.matrix()), img.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
   const Masks m = make_masks(curves, img.size());
   cv::Mat g0, g1, g2;
@@ -114,6 +124,34 @@ Compared compare(const render::LandmarkDetector& detector, const cv::Mat& img, c
   f.psnr_geometry = masked_psnr(g0, g1, m.W);
   f.psnr_wrinkles = masked_psnr(g0, g2, m.W);
   return c;
+}
+
+RatioExtractor reference_extractor(const Performer& perf, const WrinkleModel& model) {
+  RatioOptions ro;
+  ro.canonical = model.canonical;
+  ro.align = model.info.alignment == "curves";
+  std::vector<cv::Point2f> v;
+  for (const auto& mv : perf.face.mesh.vertices) v.push_back(mv.p);
+  std::vector<render::Tri> t;
+  for (const auto& tr : perf.face.mesh.triangles) t.push_back(tr.v);
+  return RatioExtractor(perf.reference, perf.track->frames[size_t(perf.neutral)].curves, v, t, ro);
+}
+
+// The real frame's own ratio image, extracted as the model's training extracted them: through
+// the render's mesh (d, the frame aligned to the render by to_render) or the curves.
+void oracle_ratio(const RatioExtractor& ex, const WrinkleModel& model, EvalRatios which, const cv::Mat& img,
+                  const TrackedFrame& tf, const std::vector<cv::Point2f>& neutral, const cv::Matx23d& to_render,
+                  std::vector<cv::Point2f> d, cv::Mat& R) {
+  if (model.info.alignment == "render") {
+    const cv::Matx23d back = invert(to_render);
+    for (cv::Point2f& p : d) p = apply(back, p);
+    ex.eri(img, to_render, d, R);
+  } else {
+    ex.feri(img, fit_similarity(tf.landmarks, neutral, rigid_landmarks()).matrix(), tf.curves, R);
+  }
+  if (which != EvalRatios::Projected) return;
+  const Eigen::VectorXf c = model.basis.transpose() * (model.vectorise(R) - model.mean);
+  model.rebuild(c.data(), R);
 }
 
 FrameScore mean_of(const std::vector<FrameScore>& v) {
@@ -152,7 +190,17 @@ Evaluation evaluate(const std::string& video, std::shared_ptr<const WrinkleModel
   render::Deformer deformer(face);
   render::Compositor comp(face, perf.reference, 0);
   render::Compositor wrinkled(face, perf.reference, 0);  // the same render with the wrinkles
-  wrinkled.add_source_layer(make_wrinkle_source_layer(model, face, o.wrinkles));
+  std::optional<RatioExtractor> extractor;
+  cv::Mat ratio;  // an oracle's, for the frame being rendered
+  if (o.ratios == EvalRatios::Predicted) {
+    wrinkled.add_source_layer(make_wrinkle_source_layer(model, face, o.wrinkles));
+  } else {
+    extractor.emplace(reference_extractor(perf, *model));
+    auto layer = std::make_shared<WrinkleLayer>(model, face, o.wrinkles);
+    wrinkled.add_source_layer([layer, &ratio](const cv::Mat& photo, cv::Mat& source, const fap::Frame&) {
+      layer->apply_ratio_to_photo(photo, source, ratio);
+    });
+  }
   if (o.on_start) o.on_start();
 
   const std::vector<cv::Point2f>& nlm = track.frames[size_t(perf.neutral)].landmarks;
@@ -174,9 +222,12 @@ Evaluation evaluate(const std::string& video, std::shared_ptr<const WrinkleModel
     }
     deformer.deform(g, d);
     comp.render(d, g, geo);
+    // Aligned to the render; when dlib misses a face, by the tracked landmarks to the mesh's.
+    const RenderAlignment a =
+        align_to_render(detector, img, geo, fit_similarity(tf.landmarks, landmarks_of(face.mesh, d), rigid_landmarks()));
+    if (extractor) oracle_ratio(*extractor, *model, o.ratios, img, tf, nlm, a.similarity.matrix(), d, ratio);
     wrinkled.render(d, g, wr);
-    const CurvePoints curves = mesh_curves(face.mesh, d);
-    Compared c = compare(detector, img, geo, wr, curves, fit_similarity(tf.landmarks, nlm, rigid_landmarks()));
+    Compared c = compare(a, img, geo, wr, mesh_curves(face.mesh, d));
     c.score.frame = i;
     ev.scores.push_back(c.score);
     ev.better += c.score.ssim_wrinkles > c.score.ssim_geometry;

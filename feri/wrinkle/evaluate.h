@@ -16,6 +16,7 @@
 #include "feri/wrinkle/wrinkle_layer.h"
 #include "feri/wrinkle/wrinkle_model.h"
 #include "render/landmarks.h"
+#include "render/similarity.h"
 
 namespace feri {
 
@@ -30,6 +31,15 @@ double masked_psnr(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask);
 // Mean absolute difference over the mask's pixels (0 for an empty mask).
 double masked_l1(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask);
 
+// A real frame aligned to its render: the similarity of the rigid landmarks, dlib on both
+// (the fallback when dlib finds no face in one of them, and then no landmarks).
+struct RenderAlignment {
+  render::Similarity similarity;
+  std::vector<cv::Point2f> real, render;  // dlib's landmarks of each
+};
+RenderAlignment align_to_render(const render::LandmarkDetector& detector, const cv::Mat& real, const cv::Mat& render,
+                                const render::Similarity& fallback);
+
 // One frame's scores. Luminance 0..255 throughout. The face region is inside the render's
 // face outline, the wrinkle region that minus the brows, eyes, nose and mouth.
 struct FrameScore {
@@ -41,6 +51,11 @@ struct FrameScore {
   double ssim_geometry = 0, ssim_wrinkles = 0, psnr_geometry = 0, psnr_wrinkles = 0;  // wrinkle region
 };
 
+// Which ratio image the wrinkled render gets: the model's prediction from the FAPs, or, as
+// oracles that bound what the method can reach, the real frame's own FERI (extracted as in
+// training) or its projection on the model's Eigen FERIs.
+enum class EvalRatios { Predicted, Projected, Real };
+
 struct EvalOptions {
   int64_t first = 950, end = -1;  // held-out frames [first, end); end < 0: to the end of the video
   int every = 1;                  // every Nth frame
@@ -48,6 +63,7 @@ struct EvalOptions {
   // Render the head rotation FAPs too (false: every frame in the neutral pose, the real one
   // aligned to it by the similarity alone).
   bool pose = true;
+  EvalRatios ratios = EvalRatios::Predicted;
   int samples = 4;                // frames passed to on_sample, spread evenly over the range
   std::function<void(int64_t done, int64_t total)> track_progress, progress;
   std::function<void()> on_start;  // tracked and fitted: the frames are compared next

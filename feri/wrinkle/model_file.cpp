@@ -75,7 +75,7 @@ WrinkleModelInfo read_training(const json& t, const Cursor& c) {
   i.pca_rmse_feri = t.at("pca_rmse_feri");
   i.pca_rmse_eri = t.at("pca_rmse_eri");
   i.alignment = t.value("alignment", "none");  // files written before the curve alignment
-  if (i.alignment != "curves" && i.alignment != "none") c.fail("unknown FERI alignment '" + i.alignment + "'");
+  if (i.alignment != "curves" && i.alignment != "none" && i.alignment != "render") c.fail("unknown FERI alignment '" + i.alignment + "'");
   i.extraction = t.value("extraction", 1);  // files written before the field
   i.seconds = t.at("seconds");
   i.created = t.at("created");

@@ -71,4 +71,13 @@ void fit_reference(Performer& p, const render::LandmarkDetector& detector) {
   if (p.fapu) p.face.fapu = *p.fapu;
 }
 
+std::vector<cv::Point2f> landmarks_of(const render::Mesh& m, const std::vector<cv::Point2f>& v) {
+  std::vector<cv::Point2f> lm(size_t(render::kNumLandmarks));
+  int found = 0;
+  for (size_t i = 0; i < m.vertices.size(); ++i)
+    if (const int k = m.vertices[i].landmark; k >= 0 && k < render::kNumLandmarks) lm[size_t(k)] = v[i], ++found;
+  if (found < render::kNumLandmarks) throw std::invalid_argument("wrinkle model: the face mesh lacks landmark vertices");
+  return lm;
+}
+
 }  // namespace feri

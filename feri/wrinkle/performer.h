@@ -47,4 +47,8 @@ Performer open_performer(const std::string& video, const render::LandmarkDetecto
 // naming the video when the frame cannot be decoded, render's errors when no face fits.
 void fit_reference(Performer& performer, const render::LandmarkDetector& detector);
 
+// The 68 landmarks' vertices of a face mesh at the given positions (deformed or rest): the
+// render's own landmarks. Throws std::invalid_argument when the mesh lacks one.
+std::vector<cv::Point2f> landmarks_of(const render::Mesh& mesh, const std::vector<cv::Point2f>& vertices);
+
 }  // namespace feri

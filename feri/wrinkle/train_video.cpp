@@ -10,9 +10,11 @@
 #include <optional>
 
 #include "feri/track/head_pose.h"
+#include "feri/wrinkle/evaluate.h"
 #include "feri/wrinkle/performer.h"
 #include "feri/wrinkle/model_file.h"
 #include "render/data.h"
+#include "render/composite.h"
 #include "render/deform.h"
 #include "render/video.h"
 
@@ -23,6 +25,12 @@ std::vector<cv::Point2f> vertices_of(const render::Mesh& m) {
   std::vector<cv::Point2f> v;
   for (const auto& mv : m.vertices) v.push_back(mv.p);
   return v;
+}
+
+fap::Frame pose_free(fap::Frame g) {
+  const fap::FapGroup& head = fap::fap_group(fap::kHeadGroup);
+  for (int k = head.first; k <= head.last; ++k) g.v[size_t(k - 1)] = 0;
+  return g;
 }
 
 }  // namespace
@@ -56,7 +64,8 @@ VideoTrainResult train_from_video(const std::string& video, const render::Landma
 
   render::VideoReader vr(video);
   fap::Resolver resolver(fap::Policy::Zero);
-  cv::Mat img;
+  render::Compositor comp(face, perf.reference, 0);
+  cv::Mat img, render;
   std::vector<cv::Point2f> mesh;
   for (int64_t i = 0; i < end && vr.read(img); ++i) {
     if (i < o.first) continue;
@@ -66,13 +75,25 @@ VideoTrainResult train_from_video(const std::string& video, const render::Landma
     if (track) {
       const TrackedFrame& tf = track->frames[size_t(i)];
       if (!tf.found) continue;
+      if (o.train.render_mesh) {
+        // The render of this frame's FAPs, and the frame aligned to it as `feri eval` aligns
+        // a real frame to its render (the rigid landmarks' similarity).
+        const fap::Frame shown = o.pose ? g : pose_free(g);
+        deformer.deform(shown, mesh);
+        comp.render(mesh, shown, render);
+        const cv::Matx23d to_render =
+            align_to_render(detector, img, render, fit_similarity(tf.landmarks, landmarks_of(face.mesh, mesh), rigid_landmarks()))
+                .similarity.matrix();
+        const cv::Matx23d back = invert(to_render);
+        for (cv::Point2f& p : mesh) p = apply(back, p);
+        trainer.add(img, to_render, tf.curves, mesh, g);
+        if (o.progress) o.progress("extract", i + 1 - o.first, end - o.first);
+        continue;
+      }
       const cv::Matx23d to_ref =
           fit_similarity(tf.landmarks, track->frames[size_t(neutral)].landmarks, rigid_landmarks()).matrix();
       // The mesh for the rigid ERI: deformed in the reference pose, mapped back into the frame.
-      fap::Frame pose_free = g;
-      const fap::FapGroup& head = fap::fap_group(fap::kHeadGroup);
-      for (int k = head.first; k <= head.last; ++k) pose_free.v[size_t(k - 1)] = 0;
-      deformer.deform(pose_free, mesh);
+      deformer.deform(pose_free(g), mesh);
       const cv::Matx23d back = invert(to_ref);
       for (cv::Point2f& p : mesh) p = apply(back, p);
       trainer.add(img, to_ref, tf.curves, mesh, g);
@@ -96,7 +117,16 @@ VideoTrainResult train_from_video(const std::string& video, const render::Landma
   return res;
 }
 
-std::filesystem::path default_wrinkle_model_path() { return data::cache_dir() / "default-franck-0-950.feri"; }
+namespace {
+std::string default_alignment() {
+  const TrainOptions t = VideoTrainOptions{}.train;
+  return t.render_mesh ? "render" : t.ratio.align ? "curves" : "none";
+}
+}  // namespace
+
+std::filesystem::path default_wrinkle_model_path() {
+  return data::cache_dir() / ("default-franck-0-950-" + default_alignment() + "-e" + std::to_string(kFeriExtraction) + ".feri");
+}
 
 std::shared_ptr<const WrinkleModel> default_wrinkle_model(const render::LandmarkDetector& detector,
                                                           const std::function<void(const std::string&)>& note) {
@@ -110,9 +140,8 @@ std::shared_ptr<const WrinkleModel> default_wrinkle_model(const render::Landmark
   if (std::filesystem::exists(p)) {
     try {
       auto m = std::make_shared<const WrinkleModel>(load_model(p));
-      const bool aligned = VideoTrainOptions{}.train.ratio.align;
-      if (m->info.alignment == (aligned ? "curves" : "none") && m->info.extraction == kFeriExtraction) return m;
-      say("the cached default wrinkle model was extracted without today's FERI alignment; training it again");
+      if (m->info.alignment == default_alignment() && m->info.extraction == kFeriExtraction) return m;
+      say("the cached default wrinkle model was extracted otherwise than today's training; training it again");
     } catch (const ModelError& e) {
       say(std::string("the cached default wrinkle model is unusable (") + e.what() + "); training it again");
     }

@@ -18,7 +18,14 @@ struct VideoTrainOptions {
   int64_t first = 0, end = 950;    // frames [first, end); end < 0: to the end of the video
   std::string fap_file;            // empty: track the video (feri/track/track.h)
   int64_t neutral = -1;            // reference frame; < 0: the tracker's choice (with a FAP file: its frame nearest zero)
-  TrainOptions train;
+  TrainOptions train = [] {
+    TrainOptions t;
+    t.render_mesh = true;
+    return t;
+  }();
+  // With train.render_mesh: the render carries the head rotation FAPs, as `feri eval`'s does
+  // (false: the neutral pose, as `feri eval --neutral-pose`).
+  bool pose = true;
   // progress(stage, done, total): stage "track", "extract", "svr".
   std::function<void(const char*, int64_t, int64_t)> progress;
 };
@@ -33,8 +40,9 @@ struct VideoTrainResult {
 VideoTrainResult train_from_video(const std::string& video, const render::LandmarkDetector& detector,
                                   const VideoTrainOptions& options);
 
-// The default model: franck.mp4 frames 0-949, trained on first use and cached as
-// data::cache_dir()/default-franck-0-950.feri. note() receives progress messages.
+// The default model: franck.mp4 frames 0-949, trained on first use and cached in
+// data::cache_dir() under a name that carries its alignment and extraction revision (a
+// model trained otherwise is never read back). note() receives progress messages.
 std::shared_ptr<const WrinkleModel> default_wrinkle_model(const render::LandmarkDetector& detector,
                                                           const std::function<void(const std::string&)>& note = {});
 std::filesystem::path default_wrinkle_model_path();

@@ -50,9 +50,14 @@ void WrinkleTrainer::add(const cv::Mat& bgr, const cv::Matx23d& to_ref, const Cu
     return v;
   };
   cv::Mat R;
-  ex_.feri(bgr, to_ref, curves, R);
+  if (opt_.render_mesh) {
+    if (mesh.empty()) throw std::invalid_argument("wrinkle model: a training frame without its render mesh");
+    ex_.eri(bgr, to_ref, mesh, R);
+  } else {
+    ex_.feri(bgr, to_ref, curves, R);
+  }
   feri_.push_back(vec(R));
-  if (opt_.eri_baseline && !mesh.empty()) {
+  if (opt_.eri_baseline && !opt_.render_mesh && !mesh.empty()) {
     ex_.eri(bgr, to_ref, mesh, R);
     eri_.push_back(vec(R));
   }
@@ -89,7 +94,7 @@ WrinkleModel WrinkleTrainer::finish(const std::function<void(int, int)>& progres
   m.svr = train_svr_bank(X, coeffs, opt_.svr, progress);
 
   m.canonical = opt_.ratio.canonical;
-  m.info.alignment = opt_.ratio.align ? "curves" : "none";
+  m.info.alignment = opt_.render_mesh ? "render" : opt_.ratio.align ? "curves" : "none";
   m.mesh = ex_.canonical_mesh();
   m.triangles = skin_;
   m.pixels = pixels_;

@@ -23,6 +23,11 @@ struct TrainOptions {
   PcaOptions pca;
   SvrSearch svr;
   bool eri_baseline = true;  // also extract the rigid ERIs and compare PCA errors
+  // The ratio images through the render's own mesh for each frame's FAPs (add()'s mesh),
+  // instead of the curve alignment: R then holds what the render needs to look like the
+  // frame where the render puts the skin, including the texture's shift that the
+  // deformation does not follow (model alignment "render").
+  bool render_mesh = false;
 };
 
 class WrinkleTrainer {

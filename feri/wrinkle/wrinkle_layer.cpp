@@ -367,10 +367,29 @@ cv::Rect WrinkleLayer::region(const std::vector<cv::Point2f>& deformed, cv::Size
 
 
 void WrinkleLayer::apply_to_photo(const cv::Mat& photo, cv::Mat& source, const fap::Frame& f) {
+  check_photo(photo, source);
+  ratio(f);
+  multiply_photo(photo, source);
+}
+
+void WrinkleLayer::apply_ratio_to_photo(const cv::Mat& photo, cv::Mat& source, const cv::Mat& R) {
+  check_photo(photo, source);
+  if (R.type() != CV_32F || R.size() != model_->canonical)
+    throw std::invalid_argument("wrinkle layer: a ratio image must be CV_32F of the model's canonical size");
+  if (opt_.sigma > 0)
+    cv::GaussianBlur(R, r_, {0, 0}, opt_.sigma, opt_.sigma, cv::BORDER_REPLICATE);
+  else
+    R.copyTo(r_);
+  multiply_photo(photo, source);
+}
+
+void WrinkleLayer::check_photo(const cv::Mat& photo, const cv::Mat& source) const {
   if (photo.type() != CV_8UC3 || photo.size() != photo_size_ || source.size() != photo_size_ || source.type() != CV_8UC3 ||
       !photo.isContinuous() || !source.isContinuous())
     throw std::invalid_argument("wrinkle layer: the photo and its source copy must be the target's 8-bit BGR size");
-  ratio(f);
+}
+
+void WrinkleLayer::multiply_photo(const cv::Mat& photo, cv::Mat& source) {
   const cv::Mat& R = r_;
   const float* r0 = R.ptr<float>(0);
   const uchar* in = photo.ptr<uchar>(0);

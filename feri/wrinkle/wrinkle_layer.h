@@ -57,9 +57,14 @@ class WrinkleLayer {
   // and each pixel's place in R are fixed per target, so a frame is one gather and multiply.
   void apply_to_photo(const cv::Mat& photo, cv::Mat& source, const fap::Frame& f);
   render::SourceLayer source_layer();  // for render::Compositor::add_source_layer
+  // The same with a given canonical ratio image (CV_32F, smoothed here as predicted ones
+  // are) instead of the model's prediction: the evaluation's oracles.
+  void apply_ratio_to_photo(const cv::Mat& photo, cv::Mat& source, const cv::Mat& R);
 
  private:
   void ratio(const fap::Frame& f);                                        // r_ for frame f
+  void check_photo(const cv::Mat& photo, const cv::Mat& source) const;
+  void multiply_photo(const cv::Mat& photo, cv::Mat& source);             // r_ into the photo's rest W
   cv::Rect region(const std::vector<cv::Point2f>& deformed, cv::Size image);  // w_ inside the returned box
   // Multiplies R into the pixels of W (box: w_'s place in the frame) on the rows of `rows`.
   void multiply(cv::Mat& bgr, const std::vector<cv::Point2f>& deformed, cv::Rect box, cv::Rect rows) const;

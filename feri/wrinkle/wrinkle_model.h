@@ -20,7 +20,7 @@ constexpr int kWrinkleModelVersion = 1;
 // The revision of the ratio-image extraction (feri/wrinkle/ratio_image.h) a model was
 // trained with (spec/feri-model.md): a cached default model of another revision is trained
 // again, because its ratio images no longer match what the extraction produces.
-constexpr int kFeriExtraction = 3;
+constexpr int kFeriExtraction = 4;
 
 // A model file that cannot be used: names the file and what is wrong.
 struct ModelError : std::runtime_error {
@@ -38,7 +38,9 @@ struct WrinkleModelInfo {
   double cv_relative = 0;          // the same over the RMS coefficient deviation
   double pca_rmse_feri = 0;        // PCA reconstruction RMS (ratio units) of the training FERIs
   double pca_rmse_eri = 0;         // the same for the rigid ERI baseline at the same k (0: not measured)
-  std::string alignment = "curves";  // how the FERIs were aligned: "curves" or "none" (RatioOptions::align)
+  // How the FERIs were aligned: "render" (through the render of each frame's FAPs,
+  // TrainOptions::render_mesh), "curves" or "none" (RatioOptions::align).
+  std::string alignment = "curves";
   int extraction = kFeriExtraction;  // the ratio-image extraction's revision (spec/feri-model.md)
   double seconds = 0;              // training wall time after tracking
   std::string created;             // ISO 8601 UTC

@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "feri/wrinkle/model_file.h"
+#include "feri/wrinkle/train_video.h"
 #include "render/data.h"
 #include "render/video.h"
 
@@ -70,21 +71,50 @@ TEST_F(TrainCli, TrainsEvaluatesAndRendersWithTheModel) {
   EXPECT_EQ(m.info.first_frame, 0);
   EXPECT_EQ(m.info.end_frame, 200);
   EXPECT_EQ(m.info.source, "franck.mp4");
-  EXPECT_EQ(m.info.alignment, "curves");
+  EXPECT_EQ(m.info.alignment, "render");
+  EXPECT_EQ(m.info.extraction, feri::kFeriExtraction);
   EXPECT_GT(m.info.explained, 0.5);
 
-  // Held-out frames: one table row per evaluated frame, a mean row, side-by-side images.
+  // Held-out frames: one table row per evaluated frame, a mean row, side-by-side images, the
+  // table as TSV and JSON, the plot.
   ASSERT_EQ(feri("eval " + q(video_) + " --model " + q(model) + " --frames 200:260 --every 20 --images " +
-                 q(dir_ / "side") + " -q"),
+                 q(dir_ / "side") + " --table " + q(dir_ / "t.tsv") + " --plot " + q(dir_ / "p.png") + " -q"),
             0)
       << err();
   const std::string table = out();
-  EXPECT_NE(table.find("ssim_geo"), std::string::npos) << table;
-  EXPECT_NE(table.find("psnr_feri"), std::string::npos) << table;
+  for (const char* column : {"lm_%iod", "face_ssim", "face_psnr", "face_l1", "ssim_geo", "psnr_feri"})
+    EXPECT_NE(table.find(column), std::string::npos) << column << " in\n" << table;
   for (const char* row : {"\n     200 ", "\n     220 ", "\n     240 ", "\n    mean "})
     EXPECT_NE(table.find(row), std::string::npos) << row << " in\n" << table;
+  EXPECT_NE(table.find("self-reenactment: landmark distance"), std::string::npos) << table;
   EXPECT_TRUE(fs::is_regular_file(dir_ / "side_200.png"));
   EXPECT_GT(fs::file_size(dir_ / "side_200.png"), 1000u);
+  EXPECT_GT(fs::file_size(dir_ / "p.png"), 1000u);
+  // The TSV: a header, the three frames, the mean; every frame's landmark distance a
+  // plausible percentage of the inter-ocular distance and its SSIMs in (0, 1].
+  std::istringstream tsv(slurp(dir_ / "t.tsv"));
+  std::string line;
+  ASSERT_TRUE(std::getline(tsv, line));
+  EXPECT_EQ(line, "frame\tlandmarks_iod_pct\tface_ssim\tface_psnr\tface_l1\tssim_geo\tssim_feri\tpsnr_geo\tpsnr_feri");
+  std::vector<std::string> frames;
+  while (std::getline(tsv, line)) {
+    std::istringstream r(line);
+    std::string frame;
+    double lm = 0, face_ssim = 0, face_psnr = 0, face_l1 = 0, ssim_geo = 0, ssim_feri = 0;
+    ASSERT_TRUE(r >> frame >> lm >> face_ssim >> face_psnr >> face_l1 >> ssim_geo >> ssim_feri) << line;
+    frames.push_back(frame);
+    EXPECT_GT(lm, 0.1) << line;
+    EXPECT_LT(lm, 30) << line;
+    for (double v : {face_ssim, ssim_geo, ssim_feri}) EXPECT_TRUE(v > 0 && v <= 1) << line;
+    EXPECT_GT(face_psnr, 10) << line;
+    EXPECT_GT(face_l1, 0) << line;
+  }
+  EXPECT_EQ(frames, (std::vector<std::string>{"200", "220", "240", "mean"}));
+  ASSERT_EQ(feri("eval " + q(video_) + " --model " + q(model) + " --frames 200:230 --every 20 --table " + q(dir_ / "t.json") + " -q"), 0)
+      << err();
+  const std::string json = slurp(dir_ / "t.json");
+  for (const char* key : {"\"frames\"", "\"mean\"", "\"frame\": 220", "\"landmarks_iod_pct\"", "\"wrinkles_better\""})
+    EXPECT_NE(json.find(key), std::string::npos) << key << " in\n" << json;
 
   // The model in the render path.
   const fs::path fap = fs::path(FERI_EXAMPLES_DIR) / "smile.fap";
@@ -122,6 +152,19 @@ TEST_F(TrainCli, BadInputIsAClearErrorAndWritesNothing) {
   EXPECT_NE(err().find(dir_.string() + "/junk.feri"), std::string::npos) << err();
   EXPECT_EQ(out().find("ssim_geo"), std::string::npos) << "no table for a bad model";
 
+  // eval compares a video with its own model: none, or one of another video, is refused
+  // before any tracking.
+  EXPECT_EQ(feri("eval " + q(video_) + " --frames 0:10 -q"), 2);
+  EXPECT_NE(err().find(video_.string() + ": no wrinkle model"), std::string::npos) << err();
+  const fs::path other = dir_ / "other.mp4";
+  fs::create_symlink(video_, other);
+  ASSERT_EQ(feri("train " + q(video_) + " --frames 0:40 --components 2 --folds 2 --no-eri -q -o " + q(model)), 0) << err();
+  EXPECT_EQ(feri("eval " + q(other) + " --model " + q(model) + " --frames 0:10 -q"), 1);
+  EXPECT_NE(err().find(other.string() + ": the wrinkle model " + model.string() + " was trained on franck.mp4, not on this video"),
+            std::string::npos)
+      << err();
+  EXPECT_EQ(out().find("ssim_geo"), std::string::npos) << "no table for another video's model";
+
   const fs::path fap = fs::path(FERI_EXAMPLES_DIR) / "smile.fap";
   EXPECT_NE(feri("render " + q(fap) + " --feri " + q(dir_ / "junk.feri") + " -o " + q(dir_ / "out.mp4") + " -q"), 0);
   EXPECT_NE(err().find(dir_.string() + "/junk.feri"), std::string::npos) << err();
@@ -137,7 +180,7 @@ TEST_F(TrainCli, DefaultModelIsTrainedOnFirstUseAndCached) {
   const fs::path fap = fs::path(FERI_EXAMPLES_DIR) / "blink.fap";
   ASSERT_EQ(feri("render " + q(fap) + " --feri default -o " + q(dir_ / "a.mkv"), env), 0) << err();
   EXPECT_NE(err().find("training the default wrinkle model on franck.mp4 frames 0-949"), std::string::npos) << err();
-  const fs::path cached = cache / "default-franck-0-950.feri";
+  const fs::path cached = cache / feri::default_wrinkle_model_path().filename();
   ASSERT_TRUE(fs::is_regular_file(cached));
   const feri::WrinkleModel m = feri::load_model(cached);
   EXPECT_EQ(m.info.end_frame, 950);
