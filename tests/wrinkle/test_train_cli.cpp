@@ -241,11 +241,12 @@ TEST_F(TrainCli, DefaultModelIsTrainedOnFirstUseAndCached) {
 #endif
   ASSERT_EQ(feri("eval " + q(video_) + " --model " + q(cached) + " --frames 950:2000 --every 25 -q"), 0) << err();
   const EvalScores e = eval_scores(out());
-  // Guards on what the self-reenactment reaches (measured: LANDMARKS_FRANCK; the wrinkles
-  // WRINKLES_FRANCK); the landmark distance is mostly the tracker's head-rotation error.
-  EXPECT_LT(e.landmarks, 9.5) << out();
-  EXPECT_GE(e.ssim_wrinkles - e.ssim_geometry, 0.008) << out();
-  EXPECT_GE(e.better, 0.6 * e.frames) << out();
+  // Guards on what the self-reenactment reaches (measured here: landmarks 5.65% IOD,
+  // wrinkle-region SSIM 0.7485 -> 0.7706, 36 of 42 frames better); the landmark distance is
+  // mostly the tracker's head-rotation error.
+  EXPECT_LT(e.landmarks, 6.5) << out();
+  EXPECT_GE(e.ssim_wrinkles - e.ssim_geometry, 0.015) << out();
+  EXPECT_GE(e.better, 0.75 * e.frames) << out();
 }
 
 // Raised brows (forehead lines): cap12_edit.mp4's own model on its held-out frames.
