@@ -202,6 +202,12 @@ TEST_F(TrainCli, BadInputIsAClearErrorAndWritesNothing) {
 // `--feri default` on a machine that has never trained it: trains on franck.mp4 frames
 // 0-949 once, caches it in the cache folder, and uses the cache from then on.
 TEST_F(TrainCli, DefaultModelIsTrainedOnFirstUseAndCached) {
+#if defined(__SANITIZE_ADDRESS__)
+  // Training renders and detects every one of the 950 frames: a caching and quality check,
+  // far past the time limit under the sanitizers. Training itself runs under them in
+  // TrainsEvaluatesAndRendersWithTheModel (200 frames).
+  GTEST_SKIP() << "trains the default model on 950 frames: too slow in the sanitizer build";
+#endif
   const fs::path cache = dir_ / "cache";
   fs::create_directories(cache);
   const std::string env = "FERI_CACHE=" + q(cache);
