@@ -72,7 +72,7 @@ void fit_reference(Performer& p, const render::LandmarkDetector& detector) {
 }
 
 std::vector<cv::Point2f> landmarks_of(const render::Mesh& m, const std::vector<cv::Point2f>& v) {
-  std::vector<cv::Point2f> lm(size_t(render::kNumLandmarks));
+  std::vector<cv::Point2f> lm(static_cast<size_t>(render::kNumLandmarks));
   int found = 0;
   for (size_t i = 0; i < m.vertices.size(); ++i)
     if (const int k = m.vertices[i].landmark; k >= 0 && k < render::kNumLandmarks) lm[size_t(k)] = v[i], ++found;
