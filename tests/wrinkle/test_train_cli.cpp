@@ -89,15 +89,23 @@ class TrainCli : public ::testing::Test {
 }  // namespace
 
 TEST_F(TrainCli, TrainsEvaluatesAndRendersWithTheModel) {
+  // Training renders and detects every frame: under the sanitizers a shorter stretch keeps
+  // the test inside its time limit and still runs every step.
+#if defined(__SANITIZE_ADDRESS__)
+  constexpr int kEnd = 48;
+#else
+  constexpr int kEnd = 200;
+#endif
   const fs::path model = dir_ / "m.feri";
-  ASSERT_EQ(feri("train " + q(video_) + " --frames 0:200 --components 6 --folds 2 -o " + q(model)), 0) << err();
+  ASSERT_EQ(feri("train " + q(video_) + " --frames 0:" + std::to_string(kEnd) + " --components 6 --folds 2 -o " + q(model)), 0)
+      << err();
   EXPECT_NE(err().find("wrote " + model.string()), std::string::npos) << err();
   EXPECT_NE(err().find("PCA reconstruction RMS at 6 components"), std::string::npos) << err();
   const feri::WrinkleModel m = feri::load_model(model);
   EXPECT_EQ(m.components(), 6);
-  EXPECT_GT(m.info.frames, 190);  // franck's face is found in (nearly) every frame
+  EXPECT_GT(m.info.frames, kEnd - 10);  // franck's face is found in (nearly) every frame
   EXPECT_EQ(m.info.first_frame, 0);
-  EXPECT_EQ(m.info.end_frame, 200);
+  EXPECT_EQ(m.info.end_frame, kEnd);
   EXPECT_EQ(m.info.source, "franck.mp4");
   EXPECT_EQ(m.info.alignment, "render");
   EXPECT_EQ(m.info.extraction, feri::kFeriExtraction);
