@@ -122,7 +122,7 @@ NeutralPose::NeutralPose(std::span<const cv::Point2f> neutral, std::span<const i
   const render::MeshTemplate& t = render::mesh_template();
   // The template's depths scaled as the renderer's fit scales them (render/fit.cpp): by the
   // similarity from the template's landmark vertices to the landmarks, not by the eye
-  // centres' distance (5% larger on the default face, which read yaw 5% low).
+  // centres' distance, which is not the fit's scale and would read yaw small.
   std::vector<cv::Point2f> from, to;
   for (const render::TemplateVertex& v : t.vertices)
     if (v.landmark >= 0 && v.landmark < render::kNumLandmarks)
@@ -132,10 +132,10 @@ NeutralPose::NeutralPose(std::span<const cv::Point2f> neutral, std::span<const i
   for (const render::TemplateVertex& v : t.vertices) {
     if (v.landmark < 0 || v.landmark >= render::kNumLandmarks) continue;
     const size_t i = size_t(v.landmark);
-    // Window depths on the pose's points only: with their own depths a nod or a turn reads
-    // some 15% small. The expression landmarks keep theirs: window depths there read the
-    // jaw and the lower lip worse on real motion (the jaw line's window reaches past the
-    // outline, onto a neck that does not turn with the head).
+    // Window depths on the pose's points only: the flow follows its window's mean motion, so
+    // with the point's own depth a nod or a turn reads small. The expression landmarks keep
+    // theirs: window depths there read the jaw and the lower lip worse on real motion (the
+    // jaw line's window reaches past the outline, onto a neck that does not turn).
     const bool rigid = std::find(std::begin(kPoseRigid), std::end(kPoseRigid), int(i)) != std::end(kPoseRigid);
     const int w = windows.empty() || !rigid ? 0 : windows[i];
     depth_[i] = float(scale * (w > 0 ? window_depth(t, v.p, w / scale, v.depth) : v.depth));

@@ -255,9 +255,8 @@ TEST_F(TrainCli, DefaultModelIsTrainedOnFirstUseAndCached) {
 #endif
   ASSERT_EQ(feri("eval " + q(video_) + " --model " + q(cached) + " --frames 950:2000 --every 25 -q"), 0) << err();
   const EvalScores e = eval_scores(out());
-  // Guards on what the self-reenactment reaches (measured here: landmarks 5.65% IOD,
-  // wrinkle-region SSIM 0.7485 -> 0.7706, 36 of 42 frames better); the landmark distance is
-  // mostly the tracker's head-rotation error.
+  // Guards a little below what the self-reenactment reaches (the figures are in the commit
+  // that set them); the landmark distance is mostly the tracker's head-rotation error.
   EXPECT_LT(e.landmarks, 6.5) << out();
   EXPECT_GE(e.ssim_wrinkles - e.ssim_geometry, 0.015) << out();
   EXPECT_GE(e.better, 0.75 * e.frames) << out();
@@ -274,8 +273,7 @@ TEST_F(TrainCli, WrinklesShowOnRaisedBrows) {
   ASSERT_EQ(feri("train " + q(*video) + " -q -o " + q(model)), 0) << err();
   ASSERT_EQ(feri("eval " + q(*video) + " --model " + q(model) + " --every 4 -q"), 0) << err();
   const EvalScores e = eval_scores(out());
-  // Measured on every 2nd held-out frame: landmarks 4.43% IOD, wrinkle-region SSIM +0.0172,
-  // 194 of 194 frames better.
+  // Guards a little below what is reached on held-out frames (figures in the commit message).
   EXPECT_LT(e.landmarks, 5.0) << out();
   EXPECT_GE(e.ssim_wrinkles - e.ssim_geometry, 0.012) << out();
   EXPECT_GE(e.better, 0.85 * e.frames) << out();
