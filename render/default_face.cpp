@@ -1,6 +1,7 @@
 #include "render/default_face.h"
 
 #include <cstdio>
+#include <optional>
 
 #include "render/data.h"
 #include "render/fit.h"
@@ -34,6 +35,14 @@ FaceModel default_face(const std::function<const LandmarkDetector&()>& detector,
   // As the cache will read it back (the file rounds positions to 1/1000 px), so that the
   // first render is the same as every later one.
   return face_model_from_json(face_model_to_json(fitted, cached), cached, false);
+}
+
+FaceModel default_face() {
+  std::optional<LandmarkDetector> d;
+  return default_face([&]() -> const LandmarkDetector& {
+    if (!d) d.emplace();
+    return *d;
+  });
 }
 
 }  // namespace feri::render

@@ -15,5 +15,7 @@ namespace feri::render {
 // face ..." messages (default: stderr).
 FaceModel default_face(const std::function<const LandmarkDetector&()>& detector,
                        const std::function<void(const std::string&)>& note = {});
+// The same with a detector of its own, built only when the fit has to run.
+FaceModel default_face();
 
 }  // namespace feri::render

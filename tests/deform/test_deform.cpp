@@ -16,13 +16,7 @@ using namespace feri::render;
 namespace {
 
 const FaceModel& face() {
-  static const FaceModel m = [] {
-    std::optional<LandmarkDetector> d;
-    return default_face([&]() -> const LandmarkDetector& {
-      if (!d) d.emplace();
-      return *d;
-    });
-  }();
+  static const FaceModel m = default_face();
   return m;
 }
 
