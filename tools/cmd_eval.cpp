@@ -19,12 +19,13 @@
 #include "tools/atomic_output.h"
 #include "tools/commands.h"
 #include "tools/progress.h"
+#include "tools/video_input.h"
 
 namespace feri::tools {
 namespace {
 
 struct EvalArgs {
-  std::string video, model, frames = "950:", images, table, plot, oracle;
+  std::string video, name, model, frames = "950:", images, table, plot, oracle;
   double sigma = 1.0;
   int every = 1, image_count = 4;
   bool quiet = false, progress = false, mean_only = false, neutral_pose = false;
@@ -46,20 +47,27 @@ std::pair<int64_t, int64_t> parse_frames(const std::string& s) {
 
 // The model of the video: a file, or "default" for the performer it was trained on. A model of
 // another performer would be compared with a face it never saw.
+// The video's name as the model records it: --name, else the file's name (none for standard input).
+std::string video_name(const EvalArgs& a) {
+  if (!a.name.empty()) return a.name;
+  return a.video == "-" ? "" : std::filesystem::path(a.video).filename().string();
+}
+
 std::shared_ptr<const WrinkleModel> video_model(const EvalArgs& a, const render::LandmarkDetector& detector) {
-  const std::string name = std::filesystem::path(a.video).filename().string();
-  if (a.model.empty())
-    throw Failure(a.video + ": no wrinkle model: train one on this video (feri train " + a.video +
-                  " -o model.feri) and pass --model model.feri", 2);
+  const std::string name = video_name(a);
   std::shared_ptr<const WrinkleModel> m;
   try {
     m = wrinkle_model_option(a.model, [&]() -> const render::LandmarkDetector& { return detector; });
   } catch (const ModelError& e) {
     throw Failure(e.what());
   }
-  if (m->info.source != name)
+  if (name.empty() || m->info.source == "-") {
+    std::fprintf(stderr, "feri: warning: %s: the video has no name to check against the model's (trained on %s): pass --name\n",
+                 a.video.c_str(), m->info.source.c_str());
+  } else if (m->info.source != name) {
     throw Failure(a.video + ": the wrinkle model " + a.model + " was trained on " + m->info.source +
                   ", not on this video; train one on it (feri train " + a.video + " -o model.feri)");
+  }
   return m;
 }
 
@@ -77,6 +85,9 @@ void print_row(const std::string& label, const FrameScore& f) {
 }
 
 int run_eval(const EvalArgs& a) {
+  if (a.model.empty())
+    throw Failure(a.video + ": no wrinkle model: train one on this video (feri train " + a.video +
+                  " -o model.feri) and pass --model model.feri", 2);
   EvalOptions o;
   std::tie(o.first, o.end) = parse_frames(a.frames);
   o.every = a.every;
@@ -91,6 +102,7 @@ int run_eval(const EvalArgs& a) {
   } catch (const std::exception& e) {
     throw Failure(e.what());
   }
+  const VideoInput video(a.video);
   const std::shared_ptr<const WrinkleModel> model = video_model(a, *detector);
   const bool show = a.progress || (!a.quiet && isatty(2));
   std::optional<ProgressBar> bar;
@@ -119,18 +131,18 @@ int run_eval(const EvalArgs& a) {
   };
   Evaluation ev;
   try {
-    ev = evaluate(a.video, model, *detector, o);
-  } catch (const Failure&) {
-    throw;
+    ev = evaluate(video.path(), model, *detector, o);
+  } catch (const Failure& e) {
+    throw Failure(video.user_message(e.what()), e.code);
   } catch (const std::exception& e) {
-    throw Failure(e.what());
+    throw Failure(video.user_message(e.what()));
   }
   pb.end();
   const FrameScore& m = ev.mean;
   print_row("mean", m);
   if (!a.table.empty()) write_eval_table(a.table, ev);
   if (!a.plot.empty())
-    write_png(a.plot, eval_plot(ev, std::filesystem::path(a.video).filename().string() + " frames " + a.frames +
+    write_png(a.plot, eval_plot(ev, (video_name(a).empty() ? "standard input" : video_name(a)) + " frames " + a.frames +
                                         " every " + std::to_string(a.every) + ": self-reenactment, model " + a.model));
   std::fprintf(stdout, "self-reenactment: landmark distance %.2f%% of the inter-ocular distance (%d of %d frames), "
                "face-region SSIM %.4f, PSNR %.2f dB, L1 %.2f\n",
@@ -148,7 +160,8 @@ int run_eval(const EvalArgs& a) {
 
 Action setup_eval(CLI::App& app) {
   auto a = std::make_shared<EvalArgs>();
-  app.add_option("video", a->video, "Performer video the model was trained on")->required();
+  app.add_option("video", a->video, "Performer video the model was trained on ('-' reads standard input)")->required();
+  app.add_option("--name", a->name, "The video's name, checked against the one the model records (default: the file's name; with '-', pass it to have the model checked)");
   app.add_option("--model", a->model, "Wrinkle model from `feri train` on this video, or default (franck.mp4's, `feri render --feri default`)");
   app.add_option("--frames", a->frames, "Held-out frames FIRST:END, END exclusive (default 950:)");
   app.add_option("--every", a->every, "Evaluate every Nth frame (default 1)")->check(CLI::Range(1, 100000));

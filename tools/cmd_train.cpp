@@ -10,12 +10,13 @@
 #include "tools/atomic_output.h"
 #include "tools/commands.h"
 #include "tools/progress.h"
+#include "tools/video_input.h"
 
 namespace feri::tools {
 namespace {
 
 struct TrainArgs {
-  std::string video, fap, frames = "0:950", output;
+  std::string video, name, fap, frames = "0:950", output;
   int64_t neutral = -1;
   int components = 23, folds = 3;
   double variance = 0;
@@ -44,6 +45,8 @@ std::pair<int64_t, int64_t> parse_range(const std::string& s) {
 int run_train(const TrainArgs& a) {
   VideoTrainOptions o;
   std::tie(o.first, o.end) = parse_range(a.frames);
+  const VideoInput video(a.video);
+  o.source = !a.name.empty() ? a.name : video.from_stdin() ? "-" : "";
   o.fap_file = a.fap;
   o.neutral = a.neutral;
   o.train.pca.components = a.components;
@@ -69,11 +72,11 @@ int run_train(const TrainArgs& a) {
   VideoTrainResult r;
   try {
     render::LandmarkDetector detector;
-    r = train_from_video(a.video, detector, o);
-  } catch (const Failure&) {
-    throw;
+    r = train_from_video(video.path(), detector, o);
+  } catch (const Failure& e) {
+    throw Failure(video.user_message(e.what()), e.code);
   } catch (const std::exception& e) {
-    throw Failure(e.what());
+    throw Failure(video.user_message(e.what()));
   }
   if (bar) bar->end();
   const std::string bytes = serialise_model(r.model);
@@ -99,7 +102,8 @@ int run_train(const TrainArgs& a) {
 
 Action setup_train(CLI::App& app) {
   auto a = std::make_shared<TrainArgs>();
-  app.add_option("video", a->video, "Performer video (e.g. franck.mp4)")->required();
+  app.add_option("video", a->video, "Performer video (e.g. franck.mp4; '-' reads standard input)")->required();
+  app.add_option("--name", a->name, "The video's name recorded in the model, which `feri eval` checks (default: the file's name; '-' for standard input)");
   app.add_option("-o,--output", a->output, "Model file to write (.feri, spec/feri-model.md)")->required();
   app.add_option("--fap", a->fap, "The video's FAPs (from `feri track`); default: track the video");
   app.add_option("--frames", a->frames, "Training frames FIRST:END, END exclusive (default 0:950)");

@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstring>
+#include <exception>
 #include <limits>
 #include <mutex>
 #include <opencv2/core/eigen.hpp>
@@ -106,7 +107,16 @@ SvrFit train_svr(const Eigen::MatrixXf& X, const Eigen::VectorXf& y, const SvrPa
   if (X.rows() != y.size() || X.rows() < 2) throw std::invalid_argument("SVR: need at least 2 samples, one target each");
   SvrFit f;
   f.comp.params = p;
-  auto svm = fit_cv(X, y, p);
+  cv::Ptr<cv::ml::SVM> svm;
+  try {
+    svm = fit_cv(X, y, p);
+  } catch (const cv::Exception& e) {
+    // OpenCV refuses a solution without support vectors: every target lies within epsilon of
+    // one constant, which is then the whole model (the middle of the targets' range).
+    if (e.err.find("sv_count") == std::string::npos) throw std::runtime_error("SVR: " + e.err);
+    f.comp.rho = -0.5 * double(y.maxCoeff() + y.minCoeff());
+    return f;
+  }
   extract(*svm, X, f.comp);
   return f;
 }
@@ -221,47 +231,57 @@ SvrBank train_svr_bank(const Eigen::MatrixXf& X, const Eigen::MatrixXf& Y, const
   std::vector<SvrComponent> comps(static_cast<size_t>(k));
   std::atomic<int> next{0}, done{0};
   std::mutex mu;
+  std::exception_ptr failure;  // the first worker's exception, rethrown after every join
+  auto work_on = [&](int c) {
+    SvrComponent& comp = comps[size_t(c)];
+    const Eigen::VectorXf y = Y.col(c);
+    comp.y_mean = y.mean();
+    comp.y_std = std::sqrt(double((y.array() - float(comp.y_mean)).square().mean()));
+    if (comp.y_std <= 1e-12) comp.y_std = 1;
+    const Eigen::VectorXf ys = ((y.array() - float(comp.y_mean)) / float(comp.y_std)).matrix();
+    double best = std::numeric_limits<double>::infinity();
+    SvrParams bp;
+    for (double C : search.C)
+      for (double g : search.gamma_scaled)
+        for (double e : search.epsilon) {
+          const SvrParams p{C, g / used, e};
+          double se = 0;
+          for (int f = 0; f < folds; ++f) {
+            const Eigen::Index a = n * f / folds, b = n * (f + 1) / folds;
+            Eigen::MatrixXf xt(n - (b - a), X.cols()), xv = X.middleRows(a, b - a);
+            Eigen::VectorXf yt(n - (b - a));
+            xt << X.topRows(a), X.bottomRows(n - b);
+            yt << ys.head(a), ys.tail(n - b);
+            const SvrFit fit = train_svr(xt, yt, p);
+            se += double((fit.predict(xt, xv) - ys.segment(a, b - a)).squaredNorm());
+          }
+          const double rmse = std::sqrt(se / double(n));
+          if (rmse < best) {
+            best = rmse;
+            bp = p;
+          }
+        }
+    SvrFit fit = train_svr(X, ys, bp);
+    const double tr = std::sqrt(double((fit.predict(X, X) - ys).squaredNorm()) / double(n));
+    fit.comp.y_mean = comp.y_mean;
+    fit.comp.y_std = comp.y_std;
+    fit.comp.cv_rmse = best * comp.y_std;
+    fit.comp.train_rmse = tr * comp.y_std;
+    comp = fit.comp;
+    const int d = ++done;
+    if (progress) {
+      std::lock_guard lock(mu);
+      progress(d, int(k));
+    }
+  };
   auto work = [&] {
     for (int c; (c = next++) < k;) {
-      SvrComponent& comp = comps[size_t(c)];
-      const Eigen::VectorXf y = Y.col(c);
-      comp.y_mean = y.mean();
-      comp.y_std = std::sqrt(double((y.array() - float(comp.y_mean)).square().mean()));
-      if (comp.y_std <= 1e-12) comp.y_std = 1;
-      const Eigen::VectorXf ys = ((y.array() - float(comp.y_mean)) / float(comp.y_std)).matrix();
-      double best = std::numeric_limits<double>::infinity();
-      SvrParams bp;
-      for (double C : search.C)
-        for (double g : search.gamma_scaled)
-          for (double e : search.epsilon) {
-            const SvrParams p{C, g / used, e};
-            double se = 0;
-            for (int f = 0; f < folds; ++f) {
-              const Eigen::Index a = n * f / folds, b = n * (f + 1) / folds;
-              Eigen::MatrixXf xt(n - (b - a), X.cols()), xv = X.middleRows(a, b - a);
-              Eigen::VectorXf yt(n - (b - a));
-              xt << X.topRows(a), X.bottomRows(n - b);
-              yt << ys.head(a), ys.tail(n - b);
-              const SvrFit fit = train_svr(xt, yt, p);
-              se += double((fit.predict(xt, xv) - ys.segment(a, b - a)).squaredNorm());
-            }
-            const double rmse = std::sqrt(se / double(n));
-            if (rmse < best) {
-              best = rmse;
-              bp = p;
-            }
-          }
-      SvrFit fit = train_svr(X, ys, bp);
-      const double tr = std::sqrt(double((fit.predict(X, X) - ys).squaredNorm()) / double(n));
-      fit.comp.y_mean = comp.y_mean;
-      fit.comp.y_std = comp.y_std;
-      fit.comp.cv_rmse = best * comp.y_std;
-      fit.comp.train_rmse = tr * comp.y_std;
-      comp = fit.comp;
-      const int d = ++done;
-      if (progress) {
+      try {
+        work_on(c);
+      } catch (...) {
         std::lock_guard lock(mu);
-        progress(d, int(k));
+        if (!failure) failure = std::current_exception();
+        next = int(k);
       }
     }
   };
@@ -270,6 +290,7 @@ SvrBank train_svr_bank(const Eigen::MatrixXf& X, const Eigen::MatrixXf& Y, const
   for (int t = 1; t < nt; ++t) pool.emplace_back(work);
   work();
   for (auto& t : pool) t.join();
+  if (failure) std::rethrow_exception(failure);
 
   // One shared support-vector set: the union of every component's training rows.
   SvrBank bank;

@@ -109,7 +109,7 @@ VideoTrainResult train_from_video(const std::string& video, const render::Landma
   });
   res.train_seconds = std::chrono::duration<double>(clock::now() - t1).count();
   WrinkleModelInfo& info = res.model.info;
-  info.source = std::filesystem::path(video).filename().string();
+  info.source = o.source.empty() ? std::filesystem::path(video).filename().string() : o.source;
   info.first_frame = o.first;
   info.end_frame = end;
   info.reference_frame = neutral;

@@ -18,6 +18,7 @@ struct VideoTrainOptions {
   int64_t first = 0, end = 950;    // frames [first, end); end < 0: to the end of the video
   std::string fap_file;            // empty: track the video (feri/track/track.h)
   int64_t neutral = -1;            // reference frame; < 0: the tracker's choice (with a FAP file: its frame nearest zero)
+  std::string source;              // the video's name recorded in the model; empty: the file's name
   TrainOptions train = [] {
     TrainOptions t;
     t.render_mesh = true;

@@ -156,6 +156,35 @@ TEST(Svr, ReproducesTrainingTargetsAndMatchesOpenCV) {
   EXPECT_LT(bank.components[0].cv_rmse, 0.3);
 }
 
+// Targets that all lie within epsilon of one value need no support vector: the fit is that
+// constant (OpenCV's solver refuses such a problem), in a single fit and in a bank's folds.
+TEST(Svr, TargetsInsideTheTubeFitAConstant) {
+  const int n = 12;
+  Eigen::MatrixXf X(n, 2);
+  Eigen::VectorXf y(n);
+  for (int i = 0; i < n; ++i) {
+    X(i, 0) = float(i) / n;
+    X(i, 1) = float(i % 3);
+    y(i) = 0.5f + 0.01f * float(i % 2);
+  }
+  const SvrFit f = train_svr(X, y, SvrParams{1, 0.5, 0.1});
+  EXPECT_TRUE(f.comp.sv.empty());
+  const Eigen::VectorXf pred = f.predict(X, X);
+  EXPECT_NEAR(pred(0), 0.505, 1e-6);
+  EXPECT_NEAR(pred(n - 1), 0.505, 1e-6);
+
+  // A bank whose standardised targets fall inside a wide tube: trained, not thrown.
+  SvrSearch s;
+  s.epsilon = {2.0};
+  s.folds = 2;
+  const SvrBank bank = train_svr_bank(X, y, s);
+  ASSERT_EQ(bank.components.size(), 1u);
+  std::vector<float> scratch;
+  float out = 0;
+  bank.predict(X.row(3).eval().data(), &out, scratch);
+  EXPECT_NEAR(out, 0.505, 0.006);
+}
+
 // ---------------------------------------------------------------------------------------
 // The synthetic performer: grace_hopper fitted, animated by random brow raise (FAP 31-36),
 // lip corner raise (12, 13, 59, 60) and jaw (3, no wrinkle); its skin carries forehead

@@ -207,6 +207,46 @@ TEST_F(TrainCli, BadInputIsAClearErrorAndWritesNothing) {
   EXPECT_FALSE(fs::exists(dir_ / "out.mp4"));
 }
 
+// Video from standard input: both commands read their video more than once, so "-" is
+// spooled once; the model and the scores are those of the file itself, and errors name "-".
+TEST_F(TrainCli, TrainAndEvalReadStandardInput) {
+  const fs::path piped = dir_ / "piped.feri", named = dir_ / "named.feri";
+  const std::string train = " --frames 0:40 --align none --components 4 --folds 2 --no-eri -q -o ";
+  ASSERT_EQ(feri("train -" + train + q(piped) + " < " + q(video_)), 0) << err();
+  EXPECT_EQ(feri::load_model(piped).info.source, "-");
+  ASSERT_EQ(feri("train - --name franck.mp4" + train + q(named) + " < " + q(video_)), 0) << err();
+  EXPECT_EQ(feri::load_model(named).info.source, "franck.mp4");
+  EXPECT_EQ(feri::load_model(named).info.frames, feri::load_model(piped).info.frames);
+
+  const std::string eval = " --model " + q(named) + " --frames 40:50 --every 10 -q";
+  ASSERT_EQ(feri("eval " + q(video_) + eval), 0) << err();
+  const std::string from_file = out();
+  ASSERT_NE(from_file.find("\n    mean "), std::string::npos) << from_file;
+  ASSERT_EQ(feri("eval - --name franck.mp4" + eval + " < " + q(video_)), 0) << err();
+  EXPECT_EQ(out(), from_file);
+  EXPECT_EQ(err(), "");
+  // Without a name the model cannot be checked against the video: said, and evaluated.
+  ASSERT_EQ(feri("eval -" + eval + " < " + q(video_)), 0) << err();
+  EXPECT_EQ(out(), from_file);
+  EXPECT_NE(err().find("-: the video has no name to check against the model's (trained on franck.mp4): pass --name"),
+            std::string::npos) << err();
+  // A name is still checked.
+  EXPECT_EQ(feri("eval - --name other.mp4" + eval + " < " + q(video_)), 1);
+  EXPECT_NE(err().find("was trained on franck.mp4, not on this video"), std::string::npos) << err();
+
+  const fs::path none = dir_ / "none.feri";
+  EXPECT_EQ(feri("train -" + train + q(none) + " < /dev/null"), 1);
+  EXPECT_EQ(err(), "feri: error: -: standard input is empty: expected a video\n");
+  std::ofstream(dir_ / "junk.mp4", std::ios::binary) << "not a video at all";
+  EXPECT_EQ(feri("train -" + train + q(none) + " < " + q(dir_ / "junk.mp4")), 1);
+  EXPECT_NE(err().find("feri: error: -: "), std::string::npos) << err();
+  EXPECT_EQ(err().find("/proc/"), std::string::npos) << "the spool's path is not the user's: " << err();
+  EXPECT_FALSE(fs::exists(none));
+  EXPECT_EQ(feri("eval -" + eval + " < " + q(dir_ / "junk.mp4")), 1);
+  EXPECT_EQ(err().find("/proc/"), std::string::npos) << err();
+  EXPECT_EQ(out().find("ssim_geo"), std::string::npos) << "no table for a bad video";
+}
+
 // `--feri default` on a machine that has never trained it: trains on franck.mp4 frames
 // 0-949 once, caches it in the cache folder, and uses the cache from then on.
 TEST_F(TrainCli, DefaultModelIsTrainedOnFirstUseAndCached) {
