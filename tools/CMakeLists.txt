@@ -13,7 +13,7 @@ target_include_directories(feri PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(feri PRIVATE fap CLI11::CLI11 nlohmann_json::nlohmann_json feri_warnings)
 
 add_executable(feri-media feri.cpp atomic_output.cpp png.cpp
-  cmd_render.cpp render_job.cpp cmd_batch.cpp batch_plan.cpp batch_run.cpp cmd_fit.cpp cmd_track.cpp cmd_train.cpp cmd_eval.cpp video_input.cpp
+  cmd_render.cpp render_job.cpp cmd_batch.cpp batch_plan.cpp batch_run.cpp cmd_fit.cpp cmd_track.cpp cmd_train.cpp cmd_eval.cpp input_file.cpp
   eval_report.cpp cmd_plot.cpp photo_input.cpp)
 target_compile_definitions(feri-media PRIVATE FERI_MEDIA_BINARY)
 target_include_directories(feri-media PRIVATE ${PROJECT_SOURCE_DIR})

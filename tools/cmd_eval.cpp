@@ -19,7 +19,7 @@
 #include "tools/atomic_output.h"
 #include "tools/commands.h"
 #include "tools/progress.h"
-#include "tools/video_input.h"
+#include "tools/input_file.h"
 
 namespace feri::tools {
 namespace {
@@ -102,7 +102,7 @@ int run_eval(const EvalArgs& a) {
   } catch (const std::exception& e) {
     throw Failure(e.what());
   }
-  const VideoInput video(a.video);
+  const InputFile video(a.video);
   const std::shared_ptr<const WrinkleModel> model = video_model(a, *detector);
   const bool show = a.progress || (!a.quiet && isatty(2));
   std::optional<ProgressBar> bar;

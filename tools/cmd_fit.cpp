@@ -69,9 +69,16 @@ Action setup_fit(CLI::App& app) {
     if (a->face >= 0) opt.face = a->face;
     opt.largest = a->largest;
 
+    // The face model records its photo's path, which render reads the photo from again.
+    for (const std::string& photo : a->photos)
+      if (photo == "-")
+        throw Failure("-: fit needs the photo as a file, since the face model names it (render --photo - fits a photo "
+                      "from standard input)", 2);
+    // With the model on standard output, the report goes to standard error.
+    std::FILE* report = a->output == "-" ? stderr : stdout;
     render::LandmarkDetector detector;  // the 100 MB model: loaded once for every photo
     const double load_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    if (!a->quiet) std::printf("models loaded in %.2f s\n", load_s);
+    if (!a->quiet) std::fprintf(report, "models loaded in %.2f s\n", load_s);
     int failed = 0;
     for (const std::string& photo : a->photos) {
       try {
@@ -83,7 +90,7 @@ Action setup_fit(CLI::App& app) {
         if (!a->debug.empty()) write_png(output_for(a->debug, photo, many, ".png"), render::draw_fit_overlay(bgr, m));
         const render::FitDiagnostics& f = m.fit;
         if (!a->quiet)
-          std::printf(
+          std::fprintf(report,
               "%s%s -> %s: RMS landmark residual %.2f px (%.2f%% of IOD %.0f px), %d Ceres iterations, cost %.4g -> "
               "%.4g, fit %.3f s; FAPU ES0 %.1f ENS0 %.1f MNS0 %.1f MW0 %.1f IRISD0 %.1f px\n",
               photo.c_str(), in.photo.frame >= 0 ? (" frame " + std::to_string(in.photo.frame)).c_str() : "",
@@ -100,7 +107,7 @@ Action setup_fit(CLI::App& app) {
       }
     }
     if (!a->quiet)
-      std::printf("total %.2f s\n", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+      std::fprintf(report, "total %.2f s\n", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     return failed ? 1 : 0;
   };
 }

@@ -21,6 +21,7 @@ std::vector<render::FaceModel> faces(const RenderArgs& a, const DetectorSource& 
   std::vector<render::FaceModel> models;
   for (const std::string& f : a.faces) models.push_back(render::load_face_model(f));
   for (const std::string& p : a.photos) {
+    if (p == "-" && a.fap == "-") throw Failure("--photo -: standard input is already the FAP file", 2);
     const PhotoInput in = read_photo_input(p, a.frame, detector());
     models.push_back(render::fit_face(in.bgr, in.photo, detector()));
   }

@@ -10,7 +10,7 @@
 #include "tools/atomic_output.h"
 #include "tools/commands.h"
 #include "tools/progress.h"
-#include "tools/video_input.h"
+#include "tools/input_file.h"
 
 namespace feri::tools {
 namespace {
@@ -45,7 +45,7 @@ std::pair<int64_t, int64_t> parse_range(const std::string& s) {
 int run_train(const TrainArgs& a) {
   VideoTrainOptions o;
   std::tie(o.first, o.end) = parse_range(a.frames);
-  const VideoInput video(a.video);
+  const InputFile video(a.video);
   o.source = !a.name.empty() ? a.name : video.from_stdin() ? "-" : "";
   o.fap_file = a.fap;
   o.neutral = a.neutral;

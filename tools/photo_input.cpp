@@ -8,6 +8,7 @@
 #include "render/photo.h"
 #include "render/video.h"
 #include "tools/commands.h"
+#include "tools/input_file.h"
 
 namespace feri::tools {
 namespace fs = std::filesystem;
@@ -23,9 +24,8 @@ int64_t parse_frame(const std::string& path, const std::string& frame) {
   throw Failure(path + ": --frame: expected a frame number (0-based) or 'auto', got '" + frame + "'", 2);
 }
 
-}  // namespace
 
-PhotoInput read_photo_input(const std::string& path, const std::string& frame, const render::LandmarkDetector& detector) {
+PhotoInput read_file(const std::string& path, const std::string& frame, const render::LandmarkDetector& detector) {
   PhotoInput in;
   std::error_code ec;
   in.photo.path = fs::absolute(path, ec);
@@ -42,6 +42,22 @@ PhotoInput read_photo_input(const std::string& path, const std::string& frame, c
   }
   in.photo.hash = render::hash_file(path);
   return in;
+}
+
+}  // namespace
+
+PhotoInput read_photo_input(const std::string& path, const std::string& frame, const render::LandmarkDetector& detector) {
+  if (path != "-") return read_file(path, frame, detector);
+  // The render reads the photo again from the face model's path: the copy of standard input
+  // lives as long as the process (and a second "-" is the same photo).
+  static const InputFile spool(path);
+  try {
+    return read_file(spool.path(), frame, detector);
+  } catch (const Failure& e) {
+    throw Failure(spool.user_message(e.what()), e.code);
+  } catch (const std::exception& e) {
+    throw Failure(spool.user_message(e.what()));
+  }
 }
 
 }  // namespace feri::tools

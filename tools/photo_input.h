@@ -1,6 +1,7 @@
 // The photo of `fit` and `render --photo`: a still image (OpenImageIO's still-image readers)
 // or one frame of a video (render::VideoReader): frame N, or "auto", the tracker's
-// neutral-frame rule (feri::choose_neutral_frame over the whole video).
+// neutral-frame rule (feri::choose_neutral_frame over the whole video). "-" is standard
+// input, copied once (tools/input_file.h) into a file that lives as long as the process.
 #pragma once
 
 #include <opencv2/core.hpp>

@@ -40,7 +40,7 @@ void add_render_options(CLI::App& app, RenderArgs& a, bool command_line) {
     app.add_option("-o,--output", a.output, "Output: .mp4 (H.264), .mkv (FFV1, lossless), .ts, .y4m, .png or .exr (frame sequence); '-' writes a streaming kind to standard output")
         ->required();
     app.add_option("--face", a.faces, "Face model JSON from `feri fit` (repeat for several faces side by side)");
-    app.add_option("--photo", a.photos, "A photo (or a video) to fit and animate (repeatable)");
+    app.add_option("--photo", a.photos, "A photo (or a video; '-' reads standard input) to fit and animate (repeatable)");
   }
   app.add_option("--frame", a.frame, "For a --photo that is a video: the frame (0-based) to fit, or 'auto' (default)");
   app.add_option("--policy", a.policy,

@@ -236,7 +236,7 @@ TEST_F(TrainCli, TrainAndEvalReadStandardInput) {
 
   const fs::path none = dir_ / "none.feri";
   EXPECT_EQ(feri("train -" + train + q(none) + " < /dev/null"), 1);
-  EXPECT_EQ(err(), "feri: error: -: standard input is empty: expected a video\n");
+  EXPECT_EQ(err(), "feri: error: -: standard input is empty\n");
   std::ofstream(dir_ / "junk.mp4", std::ios::binary) << "not a video at all";
   EXPECT_EQ(feri("train -" + train + q(none) + " < " + q(dir_ / "junk.mp4")), 1);
   EXPECT_NE(err().find("feri: error: -: "), std::string::npos) << err();

@@ -1,4 +1,4 @@
-#include "tools/video_input.h"
+#include "tools/input_file.h"
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -28,7 +28,7 @@ int unnamed_temp_file() {
 
 // Copies standard input into an unnamed file; returns its descriptor.
 int spool_stdin() {
-  if (isatty(0)) throw Failure("-: standard input is a terminal: pipe a video into it (feri ... - < video.mp4)", 2);
+  if (isatty(0)) throw Failure("-: standard input is a terminal: pipe a file into it (feri ... - < FILE)", 2);
   const int fd = unnamed_temp_file();
   if (fd < 0) throw Failure("-: cannot make a temporary file for standard input: " + std::string(std::strerror(errno)));
   const auto fail = [fd](const std::string& what) {
@@ -50,13 +50,13 @@ int spool_stdin() {
     total += size_t(n);
   }
   errno = 0;
-  if (total == 0) fail("standard input is empty: expected a video");
+  if (total == 0) fail("standard input is empty");
   return fd;
 }
 
 }  // namespace
 
-VideoInput::VideoInput(std::string user_path) : user_(std::move(user_path)), path_(user_) {
+InputFile::InputFile(std::string user_path) : user_(std::move(user_path)), path_(user_) {
   if (user_ != "-") {
     std::error_code ec;
     if (!std::filesystem::exists(user_, ec)) throw Failure(user_ + ": no such file");
@@ -67,15 +67,15 @@ VideoInput::VideoInput(std::string user_path) : user_(std::move(user_path)), pat
   path_ = "/proc/self/fd/" + std::to_string(fd_);
   if (::access(path_.c_str(), R_OK) != 0) {
     ::close(fd_);
-    throw Failure("-: reading standard input more than once needs /proc: pass the video as a file");
+    throw Failure("-: reading standard input more than once needs /proc: pass a file");
   }
 }
 
-VideoInput::~VideoInput() {
+InputFile::~InputFile() {
   if (fd_ >= 0) ::close(fd_);
 }
 
-std::string VideoInput::user_message(std::string message) const {
+std::string InputFile::user_message(std::string message) const {
   if (fd_ < 0) return message;
   for (size_t at = message.find(path_); at != std::string::npos; at = message.find(path_, at + user_.size()))
     message.replace(at, path_.size(), user_);

@@ -1,21 +1,23 @@
-// A video named on the command line, where "-" is standard input copied once into an
-// unnamed temporary file, for commands that read their video more than once (train, eval).
+// A file named on the command line, where "-" is standard input copied once into an unnamed
+// temporary file: for readers that open by name or read more than once (train's and eval's
+// video, render's --photo).
 #pragma once
 
 #include <string>
 
 namespace feri::tools {
 
-class VideoInput {
+class InputFile {
  public:
   // Throws Failure naming the user's path: no such file, or standard input that is a
   // terminal, empty or cannot be copied.
-  explicit VideoInput(std::string user_path);
-  ~VideoInput();
-  VideoInput(const VideoInput&) = delete;
-  VideoInput& operator=(const VideoInput&) = delete;
+  explicit InputFile(std::string user_path);
+  ~InputFile();
+  InputFile(const InputFile&) = delete;
+  InputFile& operator=(const InputFile&) = delete;
 
-  // The path to open: the user's, or /proc/self/fd/N for standard input.
+  // The path to open: the user's, or /proc/self/fd/N for standard input (no extension: the
+  // readers go by content).
   const std::string& path() const { return path_; }
   bool from_stdin() const { return fd_ >= 0; }
   // A message of the library's with the spool's path replaced by the user's "-".
