@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <fstream>
+#include <iostream>
 #include <map>
 #include <sstream>
 
@@ -14,6 +15,12 @@ namespace fs = std::filesystem;
 namespace {
 
 std::string read_text(const fs::path& p) {
+  if (p == "-") {
+    std::ostringstream s;
+    s << std::cin.rdbuf();
+    if (std::cin.bad()) throw Failure("-: cannot read the manifest from standard input", 2);
+    return s.str();
+  }
   std::error_code ec;
   if (fs::is_directory(p, ec)) throw Failure(p.string() + ": is a directory, expected a manifest (TSV or JSON Lines)", 2);
   std::ifstream in(p, std::ios::binary);
@@ -98,8 +105,10 @@ void check_job(PlannedJob& p, Checker& c, std::map<std::string, int>& outputs) {
 BatchPlan plan_batch(const fs::path& manifest) {
   BatchPlan plan;
   std::error_code ec;
-  plan.manifest = fs::absolute(manifest, ec).lexically_normal();
-  batch::Manifest m = batch::parse_manifest(read_text(plan.manifest));
+  // Standard input's paths are relative to the working folder, as its results file is.
+  plan.from_stdin = manifest == "-";
+  plan.manifest = fs::absolute(plan.from_stdin ? fs::path("stdin") : manifest, ec).lexically_normal();
+  batch::Manifest m = batch::parse_manifest(read_text(plan.from_stdin ? manifest : plan.manifest));
   plan.errors = std::move(m.errors);
   const fs::path dir = plan.manifest.parent_path();
   std::map<std::string, int> outputs;  // output -> the line that names it first

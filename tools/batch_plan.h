@@ -21,7 +21,8 @@ struct PlannedJob {
 };
 
 struct BatchPlan {
-  std::filesystem::path manifest;  // absolute
+  std::filesystem::path manifest;  // absolute; for standard input ("-"), WORKING-FOLDER/stdin
+  bool from_stdin = false;
   std::vector<PlannedJob> jobs;
   std::vector<batch::ManifestError> errors;
 };

@@ -83,6 +83,8 @@ int run(const BatchArgs& a) {
     std::fputs(batch::format_errors(a.manifest, plan.errors).c_str(), stderr);
     throw Failure(a.manifest + ": " + std::to_string(plan.errors.size()) + " problem(s); nothing was rendered", 2);
   }
+  if ((a.slurm || a.submit) && plan.from_stdin)
+    throw Failure("-: every Slurm task reads the manifest again: pass it as a file on the shared file system", 2);
   if (a.slurm || a.submit) return print_slurm(a, plan);
   if (a.check_only) {
     if (!a.quiet) std::fprintf(stderr, "feri: %s: %zu jobs, all checked\n", a.manifest.c_str(), plan.jobs.size());
@@ -109,7 +111,7 @@ int run(const BatchArgs& a) {
 Action setup_batch(CLI::App& app) {
   auto a = std::make_shared<BatchArgs>();
   app.add_option("manifest", a->manifest,
-                 "Jobs: TSV with a header row (fap, output; face: ';'-separated, empty = the default face; options: render's) or JSON Lines with the same keys; paths relative to its folder")
+                 "Jobs: TSV with a header row (fap, output; face: ';'-separated, empty = the default face; options: render's) or JSON Lines with the same keys; paths relative to its folder ('-' reads standard input: paths relative to the working folder, results in stdin.results.jsonl there)")
       ->required();
   app.add_option("--shard", a->shard, "I/N: run rows I, I+N, I+2N, ... (0 <= I < N)");
   app.add_option("-j,--jobs", a->jobs, "Renders at once (each warps on its share of the cores)")->check(CLI::Range(1, 256));

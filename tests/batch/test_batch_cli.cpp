@@ -205,3 +205,28 @@ TEST_F(BatchCli, AFailedJobDoesNotStopTheOthers) {
   EXPECT_FALSE(fs::exists(m.parent_path() / "out/j1.mkv"));
   EXPECT_TRUE(fs::exists(m.parent_path() / "out/j2.mkv"));
 }
+
+// A manifest on standard input: paths and the results file are the working folder's; a
+// Slurm array, whose tasks read the manifest again, needs a file.
+TEST_F(BatchCli, AManifestFromStandardInputWorksInTheWorkingFolder) {
+  const fs::path m = make_batch("stdin", 2, 4);
+  const std::string in_folder = "cd " + q(m.parent_path()) + " && " + FERI_BIN + " batch - -q";
+  Outcome r = sh(in_folder + " < " + q(m));
+  ASSERT_EQ(r.code(), 0) << r.out;
+  EXPECT_TRUE(fs::is_regular_file(m.parent_path() / "out/u0.mkv"));
+  EXPECT_TRUE(fs::is_regular_file(m.parent_path() / "out/u1.mkv"));
+  const auto rs = results(m.parent_path() / "stdin.results.jsonl");
+  EXPECT_EQ(count(rs, "done"), 2);
+  r = sh(in_folder + " < " + q(m));  // resumable as a file's
+  ASSERT_EQ(r.code(), 0) << r.out;
+  EXPECT_EQ(count(results(m.parent_path() / "stdin.results.jsonl"), "skipped"), 2);
+
+  r = sh(in_folder + " --slurm < " + q(m));
+  EXPECT_EQ(r.code(), 2) << r.out;
+  EXPECT_NE(r.out.find("-: every Slurm task reads the manifest again"), std::string::npos) << r.out;
+  std::ofstream(dir / "bad.tsv") << "fap\toutput\nnone.fap\tx.mkv\n";
+  r = sh(in_folder + " < " + q(dir / "bad.tsv"));
+  EXPECT_EQ(r.code(), 2) << r.out;
+  EXPECT_NE(r.out.find("-:2: FAP file " + (m.parent_path() / "none.fap").string() + " does not exist"), std::string::npos)
+      << r.out;
+}
