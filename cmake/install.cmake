@@ -1,6 +1,6 @@
 # `cmake --install build --prefix P` and `cpack -G DEB`: the two programs, the libraries with
 # their public headers, the spec data the programs read at run time (share/feri/spec, found
-# from the installed program: render/data.cpp), a CMake package (find_package(feri) gives
+# from the installed program: render/data_paths.cpp), a CMake package (find_package(feri) gives
 # feri::fap, feri::render and feri::model) and a pkg-config file for the FAP library.
 # One file, so the subdirectories keep only their build rules.
 include(GNUInstallDirs)

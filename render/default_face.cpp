@@ -3,7 +3,7 @@
 #include <cstdio>
 #include <optional>
 
-#include "render/data.h"
+#include "render/data_paths.h"
 #include "render/fit.h"
 #include "render/mesh_template.h"
 

@@ -1,5 +1,5 @@
 // The built-in default face: grace_hopper.jpg (python-matplotlib-data), fitted on first use
-// and cached as default-face.json in the cache folder (render/data.h). A cached model whose
+// and cached as default-face.json in the cache folder (render/data_paths.h). A cached model whose
 // photo hash or template version no longer matches is fitted again.
 #pragma once
 

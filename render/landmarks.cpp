@@ -8,7 +8,7 @@
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
-#include "render/data.h"
+#include "render/data_paths.h"
 #include "render/mesh_template.h"
 #include "render/similarity.h"
 

@@ -7,7 +7,7 @@
 #include <set>
 #include <sstream>
 
-#include "render/data.h"
+#include "render/data_paths.h"
 
 namespace feri::render {
 namespace fs = std::filesystem;

@@ -10,7 +10,7 @@
 #include "feri/batch/fit_cache.h"
 #include "feri/batch/record.h"
 #include "feri/batch/results.h"
-#include "render/data.h"
+#include "render/data_paths.h"
 #include "render/default_face.h"
 #include "render/fit.h"
 #include "render/video.h"

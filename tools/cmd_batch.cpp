@@ -9,7 +9,7 @@
 
 #include "feri/batch/shard.h"
 #include "feri/batch/slurm.h"
-#include "render/data.h"
+#include "render/data_paths.h"
 #include "tools/batch_plan.h"
 #include "tools/batch_run.h"
 #include "tools/commands.h"

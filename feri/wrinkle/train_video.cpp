@@ -13,7 +13,7 @@
 #include "feri/wrinkle/evaluate.h"
 #include "feri/wrinkle/performer.h"
 #include "feri/wrinkle/model_file.h"
-#include "render/data.h"
+#include "render/data_paths.h"
 #include "render/composite.h"
 #include "render/deform.h"
 #include "render/video.h"

@@ -5,7 +5,7 @@
 #include <cstdlib>
 #include <string>
 
-#include "render/data.h"
+#include "render/data_paths.h"
 #include "render/fit.h"
 #include "render/image_io.h"
 

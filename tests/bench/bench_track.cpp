@@ -1,6 +1,6 @@
 // Tracking throughput on franck.mp4 (360x288, 24 fps), decoding included: frames/s of
 // feri::track_video on the first 1200 frames (50 s of video), against decoding alone.
-// Goal (DESIGN.md): at least 150 frames/s on the project's 2-core machines.
+// The design's goal is 150 frames/s on the project's 2-core machines.
 // Run: build/tests/bench/bench_track [--benchmark_filter=...]; FERI_BENCH_FRAMES overrides 1200.
 #include <benchmark/benchmark.h>
 
@@ -11,7 +11,7 @@
 #include "feri/track/encode.h"
 #include "feri/track/inner_lips.h"
 #include "feri/track/track.h"
-#include "render/data.h"
+#include "render/data_paths.h"
 #include "render/landmarks.h"
 #include "render/video.h"
 

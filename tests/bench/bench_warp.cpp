@@ -11,7 +11,7 @@
 // measured on its own; the fitted-face benchmarks use the face template.
 // A summary with frames/s and ratios is printed at the end.
 #include "fap/fap.h"
-#include "render/data.h"
+#include "render/data_paths.h"
 #include "render/video.h"
 #include "render/composite.h"
 #include "render/default_face.h"

@@ -1,5 +1,5 @@
 # Fitting a face model to a photo (issue 3). The tests use the real dlib model and photos
-# (render/data.h finds them); those that need the setup cache skip with a message.
+# (render/data_paths.h finds them); those that need the setup cache skip with a message.
 add_executable(make_mesh_template make_mesh_template.cpp)
 target_include_directories(make_mesh_template PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(make_mesh_template PRIVATE feri_render feri_warnings)

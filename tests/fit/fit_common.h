@@ -3,7 +3,7 @@
 
 #include <gtest/gtest.h>
 
-#include "render/data.h"
+#include "render/data_paths.h"
 #include "render/fit.h"
 #include "render/image_io.h"
 

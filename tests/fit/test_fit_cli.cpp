@@ -10,7 +10,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "render/data.h"
+#include "render/data_paths.h"
 
 namespace fs = std::filesystem;
 using feri::data::Item;

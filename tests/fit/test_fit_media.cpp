@@ -11,7 +11,7 @@
 #include <random>
 #include <sstream>
 
-#include "render/data.h"
+#include "render/data_paths.h"
 
 namespace fs = std::filesystem;
 using feri::data::Item;

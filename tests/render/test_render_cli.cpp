@@ -11,7 +11,7 @@
 
 #include "fap/fap.h"
 #include "render/image_io.h"
-#include "render/data.h"
+#include "render/data_paths.h"
 #include "render/video.h"
 
 namespace fs = std::filesystem;

@@ -1,4 +1,4 @@
-#include "render/data.h"
+#include "render/data_paths.h"
 #include "render/video.h"
 
 #include <gtest/gtest.h>

@@ -1,5 +1,5 @@
 #include "render/bilinear.h"
-#include "render/data.h"
+#include "render/data_paths.h"
 #include "render/warp.h"
 #include "tests/render/test_mesh.h"
 

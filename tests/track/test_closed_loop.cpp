@@ -32,7 +32,7 @@
 #include "feri/track/neutral_frame.h"
 #include "feri/track/output.h"
 #include "feri/track/track.h"
-#include "render/data.h"
+#include "render/data_paths.h"
 #include "render/default_face.h"
 #include "render/deform.h"
 #include "render/image_io.h"

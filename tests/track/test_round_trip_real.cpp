@@ -20,7 +20,7 @@
 #include <vector>
 
 #include "fap/fap.h"
-#include "render/data.h"
+#include "render/data_paths.h"
 
 namespace fs = std::filesystem;
 using feri::data::Item;

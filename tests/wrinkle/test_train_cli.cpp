@@ -12,7 +12,7 @@
 
 #include "feri/wrinkle/model_file.h"
 #include "feri/wrinkle/train_video.h"
-#include "render/data.h"
+#include "render/data_paths.h"
 #include "render/video.h"
 
 namespace fs = std::filesystem;

@@ -21,7 +21,7 @@
 #include "feri/wrinkle/wrinkle_model.h"
 #include "render/bilinear.h"
 #include "render/composite.h"
-#include "render/data.h"
+#include "render/data_paths.h"
 #include "render/default_face.h"
 #include "render/deform.h"
 #include "render/image_io.h"

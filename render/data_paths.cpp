@@ -1,4 +1,4 @@
-#include "render/data.h"
+#include "render/data_paths.h"
 
 #include <cstdlib>
 #include <stdexcept>

@@ -1,7 +1,7 @@
-// Finds the data feri uses but does not ship (dlib's landmark model, the default face's
-// photo, the performer videos): Debian's install locations and the setup script's cache. Nothing machine-specific is written into the repository; the
-// cache folder is $FERI_CACHE, else the checkout's .cache (the setup script's default),
-// else ~/.cache/feri.
+// Where feri finds what it reads but does not ship (dlib's landmark model, the default
+// face's photo, the performer videos), the spec/ files it reads at run time, and the cache
+// it writes into. Paths come from the environment, Debian's install locations and the setup
+// script's cache, so nothing machine-specific is written into the repository.
 #pragma once
 
 #include <filesystem>
