@@ -2,16 +2,12 @@
 // as JSON and a debug overlay video). The tracking and encoding live in feri/track/.
 #include <unistd.h>
 
-#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
-#include <opencv2/imgproc.hpp>
 #include <string>
 
-#include "feri/track/encode.h"
-#include "feri/track/output.h"
-#include "feri/track/track.h"
+#include "feri/track/track_faps.h"
 #include "render/video.h"
 #include "tools/atomic_output.h"
 #include "tools/commands.h"
@@ -29,17 +25,21 @@ struct TrackArgs {
   bool no_smooth = false, quiet = false, progress = false;
 };
 
-int run_track(const TrackArgs& a) {
-  int64_t neutral = -1;
-  if (a.neutral != "auto") {
-    try {
-      size_t used = 0;
-      neutral = std::stoll(a.neutral, &used);
-      if (used != a.neutral.size() || neutral < 0) throw std::invalid_argument("");
-    } catch (const std::exception&) {
-      throw Failure("--neutral-frame: expected a frame number (0-based) or 'auto', got '" + a.neutral + "'", 2);
-    }
+int64_t neutral_frame(const std::string& s) {
+  if (s == "auto") return -1;
+  try {
+    size_t used = 0;
+    const int64_t n = std::stoll(s, &used);
+    if (used != s.size() || n < 0) throw std::invalid_argument("");
+    return n;
+  } catch (const std::exception&) {
+    throw Failure("--neutral-frame: expected a frame number (0-based) or 'auto', got '" + s + "'", 2);
   }
+}
+
+int run_track(const TrackArgs& a) {
+  TrackFapsOptions opt;
+  opt.neutral = neutral_frame(a.neutral);
   if (a.video != "-" && !std::filesystem::exists(a.video)) throw Failure(a.video + ": no such file");
   if (a.video == "-" && !a.debug.empty())
     throw Failure("--debug needs the video as a file: standard input can be read only once", 2);
@@ -48,87 +48,50 @@ int run_track(const TrackArgs& a) {
   AtomicOutput fap_out(a.output);
   std::unique_ptr<AtomicOutput> curves_out, debug_out;
   if (!a.curves.empty()) curves_out = std::make_unique<AtomicOutput>(a.curves);
-  bool debug_sequence = false;  // png/exr frame files: the writer renames them itself on finish()
-  if (!a.debug.empty()) {
-    const render::VideoKind& k = render::video_kind(a.debug);  // throws for an unknown extension
-    debug_sequence = k.sequence;
-    if (!debug_sequence) debug_out = std::make_unique<AtomicOutput>(a.debug);
-  }
+  // Frame sequences (png, exr) are renamed into place by their writer itself.
+  if (!a.debug.empty() && !render::video_kind(a.debug).sequence) debug_out = std::make_unique<AtomicOutput>(a.debug);
 
   render::LandmarkDetector detector;
-  TrackOptions opt;
-  opt.landmark_interval = std::max(1, a.landmark_interval);
-  opt.smooth = !a.no_smooth;
-  opt.batch = std::max(1, a.batch);
-  opt.flow_weight = a.flow_weight;
-  opt.dlib_tolerance = a.dlib_tolerance;
-  opt.max_frames = a.max_frames;
+  opt.name = a.name;
+  opt.curves = a.curves;
+  opt.curves_file = curves_out ? curves_out->file() : nullptr;
+  opt.overlay = a.debug;
+  opt.overlay_fd = debug_out ? debug_out->fd() : -1;
+  TrackOptions& t = opt.track;
+  t.landmark_interval = std::max(1, a.landmark_interval);
+  t.smooth = !a.no_smooth;
+  t.batch = std::max(1, a.batch);
+  t.flow_weight = a.flow_weight;
+  t.dlib_tolerance = a.dlib_tolerance;
+  t.max_frames = a.max_frames;
   ProgressBar bar(a.progress || (!a.quiet && isatty(2)));
-  opt.progress = [&](int64_t done, int64_t total) { bar.update(done, total); };
+  t.progress = [&](int64_t done, int64_t total) { bar.update(done, total); };
 
-  std::unique_ptr<render::VideoWriter> overlay;
-  fap::Rational rate{25, 1};
-  if (!a.debug.empty()) {
-    render::VideoReader probe(a.video);
-    rate = probe.rate();
-    render::VideoOptions vo;
-    vo.rate = rate;
-    vo.preset = "veryfast";
-    if (debug_out) vo.fd = debug_out->fd();
-    overlay = render::open_video(a.debug, probe.size(), vo);
-    opt.on_frame = [&](int64_t, const cv::Mat& bgr, const TrackedFrame& f) {
-      cv::Mat canvas = bgr.clone();
-      draw_overlay(canvas, f);
-      overlay->write(canvas);
-    };
-  }
-
-  Track track;
+  TrackedFaps r;
   try {
-    track = track_video(a.video, detector, opt);
+    fap::Sink faps = fap_writer(a.output, fap_out.file());
+    r = track_faps(a.video, detector, faps, opt);
   } catch (...) {
     bar.end();
     throw;
   }
   bar.end();
-  Encoded enc = encode_track(track, neutral);
-
-  if (track.lost > 0) {
-    int64_t first = 0;
-    while (track.frames[size_t(first)].found) ++first;
-    std::fprintf(stderr,
-                 "feri: warning: %s: the face was lost in %lld of %zu frames (first at frame %lld); those frames "
-                 "are written with every FAP masked out\n",
-                 a.video.c_str(), static_cast<long long>(track.lost), track.frames.size(), static_cast<long long>(first));
-  }
-
-  fap::Header h;
-  h.version = "2.1";
-  h.name = a.name.empty() ? std::filesystem::path(a.video).stem().string() : a.name;
-  h.rate = track.rate;
-  h.rate_text = fap::format_rate(track.rate);
-  h.declared = int64_t(enc.frames.size());
-  {
-    fap::Sink w = fap_writer(a.output, fap_out.file());
-    w.header(h);
-    for (const fap::Frame& f : enc.frames) w.frame(f);
-    w.flush();
-  }
-  if (curves_out) {
-    const std::string j = curves_json(track);
-    if (std::fwrite(j.data(), 1, j.size(), curves_out->file()) != j.size())
-      throw Failure(a.curves + ": cannot write the curves");
-  }
-  if (overlay) overlay->finish();
   fap_out.commit();
   if (curves_out) curves_out->commit();
   if (debug_out) debug_out->commit();
 
+  const Track& track = r.track;
+  if (track.lost > 0)
+    std::fprintf(stderr,
+                 "feri: warning: %s: the face was lost in %lld of %zu frames (first at frame %lld); those frames "
+                 "are written with every FAP masked out\n",
+                 a.video.c_str(), static_cast<long long>(track.lost), track.frames.size(),
+                 static_cast<long long>(r.first_lost));
   if (!a.quiet) {
     std::fprintf(stderr, "feri: %s: %zu frames at %s fps tracked in %.1f s (%.0f frames/s), %lld lost; neutral frame %lld%s\n",
                  a.video.c_str(), track.frames.size(), fap::format_rate(track.rate).c_str(), track.seconds,
                  double(track.frames.size()) / std::max(1e-9, track.seconds), static_cast<long long>(track.lost),
-                 static_cast<long long>(enc.neutral), neutral < 0 ? " (auto)" : "");
+                 static_cast<long long>(r.encoded.neutral), opt.neutral < 0 ? " (auto)" : "");
   }
   return 0;
 }
