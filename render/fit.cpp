@@ -10,6 +10,7 @@
 #include <set>
 #include <sstream>
 
+#include "render/curves.h"
 #include "render/image_io.h"
 #include "render/mesh_template.h"
 #include "render/similarity.h"
@@ -533,17 +534,12 @@ cv::Mat draw_fit_overlay(const cv::Mat& bgr, const FaceModel& m) {
     for (int k = 0; k < 3; ++k)
       cv::line(out, V[t.v[k]].p, V[t.v[(k + 1) % 3]].p,
                t.region == Region::Background ? cv::Scalar(150, 150, 150) : cv::Scalar(80, 200, 80), thin, cv::LINE_AA);
-  const cv::Scalar colours[7] = {{255, 255, 0}, {0, 200, 255}, {0, 200, 255}, {255, 80, 255},
-                                 {255, 80, 255}, {0, 255, 255}, {60, 60, 255}};
-  int ci = 0;
-  for (const char* name : kCurveNames) {
-    auto it = m.mesh.curves.find(name);
-    if (it != m.mesh.curves.end()) {
-      std::vector<cv::Point> poly;
-      for (int i : it->second) poly.emplace_back(cv::Point(V[i].p * 16));
-      cv::polylines(out, poly, true, colours[ci], thick, cv::LINE_AA, 4);
-    }
-    ++ci;
+  for (int c = 0; c < kNumCurves; ++c) {
+    auto it = m.mesh.curves.find(kCurves[size_t(c)].name);
+    if (it == m.mesh.curves.end()) continue;
+    std::vector<cv::Point> poly;
+    for (int i : it->second) poly.emplace_back(cv::Point(V[i].p * 16));
+    cv::polylines(out, poly, true, curve_colour(c), thick, cv::LINE_AA, 4);
   }
   const double fs = 0.28 * s;
   for (const auto& [id, p] : m.feature_points) {
