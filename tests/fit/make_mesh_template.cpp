@@ -117,45 +117,58 @@ void recover_edges(std::vector<Triangle>& tris, const std::vector<cv::Point2d>& 
     }
 }
 
-}  // namespace
+// The vertices the stages below refer to by name.
+struct Named {
+  int lid31, lid32, lid33, lid34;        // the mid-lid feature points 3.1-3.4
+  std::vector<int> above, below, beyond;  // the brow rings' vertices, by brow landmark
+  int bridge, wing;                       // the face's left nose side and wing (right: + 1)
+  std::vector<int> outline;               // ring 0: the jaw landmarks, then the forehead arc
+  int inner_count = 0;                    // vertices before the outer rings
+};
 
-int main() {
-  Builder b;
+cv::Point2d mean_shape(int i) { return {kMeanShape[i][0], kMeanShape[i][1]}; }
+
+// The landmarks and the mid-lid points between them.
+void add_landmarks(Builder& b, Named& n) {
   for (int i = 0; i < 68; ++i) {
     auto it = kLandmarkFp.find(i);
-    b.add({kMeanShape[i][0], kMeanShape[i][1]}, it == kLandmarkFp.end() ? "" : it->second, i);
+    b.add(mean_shape(i), it == kLandmarkFp.end() ? "" : it->second, i);
   }
-  auto mean2 = [&](int i, int j) { return cv::Point2d((kMeanShape[i][0] + kMeanShape[j][0]) / 2, (kMeanShape[i][1] + kMeanShape[j][1]) / 2); };
   auto lid = [&](int i, int j, const char* fp) {
-    int k = b.add(mean2(i, j), fp);
+    int k = b.add((mean_shape(i) + mean_shape(j)) / 2, fp);
     b.v[k].landmark_mean = {i, j};
     return k;
   };
-  const int lid31 = lid(43, 44, "3.1"), lid32 = lid(37, 38, "3.2"), lid33 = lid(46, 47, "3.3"), lid34 = lid(40, 41, "3.4");
+  n.lid31 = lid(43, 44, "3.1"), n.lid32 = lid(37, 38, "3.2"), n.lid33 = lid(46, 47, "3.3"), n.lid34 = lid(40, 41, "3.4");
+}
 
-  // Brow rings: the brow landmarks inside a closed curve of passive vertices: one beyond
-  // each end, one above and one below each inner brow landmark.
-  std::vector<int> above(27), below(27), beyond(27);
+// Brow rings: the brow landmarks inside a closed curve of passive vertices: one beyond
+// each end, one above and one below each inner brow landmark.
+void add_brow_rings(Builder& b, Named& n) {
+  n.above.assign(27, 0), n.below.assign(27, 0), n.beyond.assign(27, 0);
   for (int i = 17; i <= 26; ++i) {
     if (i == 17 || i == 21 || i == 22 || i == 26) {
       const int j = i == 17 ? 18 : i == 21 ? 20 : i == 22 ? 23 : 25;  // neighbour along the brow
-      const cv::Point2d p(kMeanShape[i][0], kMeanShape[i][1]), q(kMeanShape[j][0], kMeanShape[j][1]);
-      beyond[i] = b.add(p + (p - q) * (0.09 / cv::norm(p - q)));
+      const cv::Point2d p = mean_shape(i), q = mean_shape(j);
+      n.beyond[i] = b.add(p + (p - q) * (0.09 / cv::norm(p - q)));
       continue;
     }
-    // Higher next to the inner tips: the ring edge from a tip to the vertex above then
-    // clears the inner brow landmark (version 1's sliver there folded when the brow rose).
+    // Higher next to the inner tips, so that the ring edge from a tip to the vertex above
+    // clears the inner brow landmark and no sliver folds when the brow rises.
     const double up = i == 20 || i == 23 ? 0.16 : 0.10;
-    above[i] = b.add({kMeanShape[i][0], kMeanShape[i][1] - up});
-    below[i] = b.add({kMeanShape[i][0], kMeanShape[i][1] + 0.11});
+    n.above[i] = b.add({kMeanShape[i][0], kMeanShape[i][1] - up});
+    n.below[i] = b.add({kMeanShape[i][0], kMeanShape[i][1] + 0.11});
   }
-  // Nose sides and wings, cheeks, chin boss.
-  const int bridge = b.pair({0.17, 0.20}, "9.6", "9.7");
-  const int wing = b.pair({0.32, 0.60}, "9.4", "9.5");
+}
+
+// Nose sides and wings, cheeks, chin boss, then the passive fill: forehead, glabella,
+// temples, cheeks, around the mouth, chin.
+void add_fill(Builder& b, Named& n) {
+  n.bridge = b.pair({0.17, 0.20}, "9.6", "9.7");
+  n.wing = b.pair({0.32, 0.60}, "9.4", "9.5");
   b.pair({0.60, 0.36}, "5.3", "5.4");
   b.pair({0.62, 0.85}, "5.1", "5.2");
   b.add({0, 1.55}, "2.10");
-  // Passive fill: forehead, glabella, temples, cheeks, around the mouth, chin.
   b.add({0, -0.28});
   b.add({0, -0.70});
   b.pair({0.40, -0.70});
@@ -171,30 +184,30 @@ int main() {
   b.pair({0.30, 1.52});
   b.add({0, 0.87});
   b.add({0, 1.38});
+}
 
-  // The outline: jaw landmarks 0..16, then the forehead arc from the face's left temple
-  // (image right) over the hairline to its right temple. One spoke per outline vertex.
-  std::vector<int> outline;
-  for (int i = 0; i <= 16; ++i) outline.push_back(i);
+// The outline: jaw landmarks 0..16, then the forehead arc from the face's left temple
+// (image right) over the hairline to its right temple. One spoke per outline vertex.
+void add_outline(Builder& b, Named& n) {
+  for (int i = 0; i <= 16; ++i) n.outline.push_back(i);
   const double cy = kMeanShape[16][1], a = kMeanShape[16][0], bb = kArcTop + cy;
   for (int k = 1; k <= kArc; ++k) {
     const double th = M_PI * k / (kArc + 1);
     const char* fp = k == 5 ? "11.1" : k == 3 ? "11.2" : k == 7 ? "11.3" : "";
-    outline.push_back(b.add({a * std::cos(th), cy - bb * std::sin(th)}, fp));
+    n.outline.push_back(b.add({a * std::cos(th), cy - bb * std::sin(th)}, fp));
   }
-  const int S = int(outline.size());
-  const int inner_count = int(b.v.size());
+}
 
-  MeshTemplate t;
-  t.name = "feri-face-mesh";
-  t.version = 4;
+// Rings 1-3 of the outer band, one vertex per spoke and ring (ring 3 the border).
+void add_outer_rings(Builder& b, const Named& n, MeshTemplate& t) {
+  const int S = int(n.outline.size());
   t.num_spokes = S;
   t.ring_t = {0.3, 0.65};
   t.spoke_vertices.assign(S, {-1, -1, -1, -1});
   for (int s = 0; s < S; ++s) {
-    t.spoke_vertices[s][0] = outline[s];
-    b.v[outline[s]].spoke = s;
-    b.v[outline[s]].ring = 0;
+    t.spoke_vertices[s][0] = n.outline[s];
+    b.v[n.outline[s]].spoke = s;
+    b.v[n.outline[s]].ring = 0;
   }
   for (int r = 1; r <= 3; ++r)
     for (int s = 0; s < S; ++s) {
@@ -204,48 +217,61 @@ int main() {
       if (r == 3) b.v[k].role = VertexRole::Border;
       t.spoke_vertices[s][r] = k;
     }
+}
 
-  // Canonical layout for the outer part: the face centred in a 5 x 6 IOD photo at 100 px/IOD.
-  const cv::Point2d off(2.5, 2.5);
-  const double px = 100;
-  const cv::Size canvas(501, 601);
-  auto to_px = [&](cv::Point2d p) { return cv::Point2f((p + off) * px); };
-  auto from_px = [&](cv::Point2f q) { return cv::Point2d(q) / px - off; };
-  const cv::Point2f centre = to_px({0, 0.5});
+// Canonical layout for the outer part: the face centred in a 5 x 6 IOD photo at 100 px/IOD.
+struct Layout {
+  cv::Point2d off{2.5, 2.5};
+  double px = 100;
+  cv::Size canvas{501, 601};
+  cv::Point2f to_px(cv::Point2d p) const { return cv::Point2f((p + off) * px); }
+  cv::Point2d from_px(cv::Point2f q) const { return cv::Point2d(q) / px - off; }
+};
+
+// The corner spokes, and the outer rings placed on the canonical layout; returns every
+// vertex's pixel position there.
+std::vector<cv::Point2f> place_outer(Builder& b, const Named& n, MeshTemplate& t, const Layout& L) {
+  const int S = int(n.outline.size());
+  const cv::Point2f centre = L.to_px({0, 0.5});
   const cv::Point2f corners[4] = {{0, 600}, {500, 600}, {500, 0}, {0, 0}};
   for (int c = 0; c < 4; ++c) {
     double best = 1e9;
     for (int s = 0; s < S; ++s) {
-      cv::Point2f d1 = to_px(b.v[outline[s]].p) - centre, d2 = corners[c] - centre;
+      cv::Point2f d1 = L.to_px(b.v[n.outline[s]].p) - centre, d2 = corners[c] - centre;
       double ang = std::abs(std::remainder(std::atan2(d1.y, d1.x) - std::atan2(d2.y, d2.x), 2 * M_PI));
       if (ang < best) best = ang, t.corner_spokes[c] = s;
     }
   }
   t.vertices = b.v;
   std::vector<cv::Point2f> pos(b.v.size());
-  for (size_t i = 0; i < pos.size(); ++i) pos[i] = to_px(b.v[i].p);
-  place_outer_vertices(t, pos, canvas);
-  for (size_t i = inner_count; i < pos.size(); ++i) b.v[i].p = from_px(pos[i]);
+  for (size_t i = 0; i < pos.size(); ++i) pos[i] = L.to_px(b.v[i].p);
+  place_outer_vertices(t, pos, L.canvas);
+  for (size_t i = n.inner_count; i < pos.size(); ++i) b.v[i].p = L.from_px(pos[i]);
+  return pos;
+}
 
-  // Mirrors: by position inside, by spoke outside (spoke s <-> 16 - s on the jaw, the arc reversed).
+// Mirrors: by position inside, by spoke outside (spoke s <-> 16 - s on the jaw, the arc reversed).
+void set_mirrors(Builder& b, const Named& n, const MeshTemplate& t) {
   auto mirror_spoke = [&](int s) { return s <= 16 ? 16 - s : 17 + (kArc - 1 - (s - 17)); };
   for (int i = 0; i < int(b.v.size()); ++i) {
     if (b.v[i].spoke >= 0) {
       b.v[i].mirror = t.spoke_vertices[mirror_spoke(b.v[i].spoke)][b.v[i].ring];
       continue;
     }
-    for (int j = 0; j < inner_count; ++j)
+    for (int j = 0; j < n.inner_count; ++j)
       if (std::abs(b.v[i].p.x + b.v[j].p.x) < 1e-6 && std::abs(b.v[i].p.y - b.v[j].p.y) < 1e-6) b.v[i].mirror = j;
   }
+}
 
-  // Depth: the head cap plus the nose and lips in front, the eyes set back.
-  for (int i = 0; i < inner_count; ++i) b.v[i].depth = b.v[i].spoke >= 0 ? 0 : depth_of(b.v[i].p);
+// Depth: the head cap plus the nose and lips in front, the eyes set back.
+void set_depths(Builder& b, const Named& n) {
+  for (int i = 0; i < n.inner_count; ++i) b.v[i].depth = b.v[i].spoke >= 0 ? 0 : depth_of(b.v[i].p);
   const std::map<int, double> bump = {{27, 0.08}, {28, 0.15}, {29, 0.22}, {30, 0.32}, {31, 0.12}, {32, 0.16},
                                       {33, 0.18}, {34, 0.16}, {35, 0.12}};
   for (auto [i, d] : bump) b.v[i].depth += d;
-  b.v[bridge].depth += 0.06, b.v[bridge + 1].depth += 0.06, b.v[wing].depth += 0.05, b.v[wing + 1].depth += 0.05;
+  b.v[n.bridge].depth += 0.06, b.v[n.bridge + 1].depth += 0.06, b.v[n.wing].depth += 0.05, b.v[n.wing + 1].depth += 0.05;
   for (int i = 36; i <= 47; ++i) b.v[i].depth -= 0.03;
-  for (int i : {lid31, lid32, lid33, lid34}) b.v[i].depth -= 0.03;
+  for (int i : {n.lid31, n.lid32, n.lid33, n.lid34}) b.v[i].depth -= 0.03;
   for (int i = 48; i <= 67; ++i) b.v[i].depth += 0.05;
   // The jaw line below the mouth is not the silhouette of the head's side but the chin's own
   // contour, in front: its depth rises from 0 at the jaw's angles (landmarks 4, 12) to
@@ -257,55 +283,67 @@ int main() {
     const double s = b.v[i].p.x / b.v[4].p.x;
     b.v[i].depth = kChinDepth * (1 - s * s);
   }
+}
 
-  // The seven curves.
-  t.curves["outline"] = outline;
+// The seven curves.
+void set_curves(const Named& n, MeshTemplate& t) {
+  t.curves["outline"] = n.outline;
   auto brow = [&](int from, int to) {
-    std::vector<int> c{beyond[from]};
-    for (int i = from + 1; i < to; ++i) c.push_back(above[i]);
-    c.push_back(beyond[to]);
-    for (int i = to - 1; i > from; --i) c.push_back(below[i]);
+    std::vector<int> c{n.beyond[from]};
+    for (int i = from + 1; i < to; ++i) c.push_back(n.above[i]);
+    c.push_back(n.beyond[to]);
+    for (int i = to - 1; i > from; --i) c.push_back(n.below[i]);
     return c;
   };
   t.curves["brow_right"] = brow(17, 21);
   t.curves["brow_left"] = brow(22, 26);
-  t.curves["eye_right"] = {36, 37, lid32, 38, 39, 40, lid34, 41};
-  t.curves["eye_left"] = {42, 43, lid31, 44, 45, 46, lid33, 47};
-  t.curves["nose"] = {27, bridge, wing, 35, 34, 33, 32, 31, wing + 1, bridge + 1};
+  t.curves["eye_right"] = {36, 37, n.lid32, 38, 39, 40, n.lid34, 41};
+  t.curves["eye_left"] = {42, 43, n.lid31, 44, 45, 46, n.lid33, 47};
+  t.curves["nose"] = {27, n.bridge, n.wing, 35, 34, 33, 32, 31, n.wing + 1, n.bridge + 1};
   t.curves["mouth"] = {48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59};
-  // Interior triangles: Delaunay on a layout with the mouth opened a little, so the inner
-  // lips get triangles between them (the stored positions stay the mean shape).
-  std::vector<cv::Point2d> lay(inner_count);
-  for (int i = 0; i < inner_count; ++i) lay[i] = b.v[i].p;
-  for (int i : {65, 66, 67}) lay[i].y += 0.05;
-  for (int i : {55, 56, 57, 58, 59}) lay[i].y += 0.05;
+}
+
+// What the triangulation stages share: the layout's pixels of every vertex (pos), the
+// interior's own layout (lay: the mean shape with the mouth opened a little).
+struct Triangulation {
+  const Layout& L;
+  const std::vector<cv::Point2f>& pos;
+  std::vector<cv::Point2d> lay;
+  MeshTemplate& t;
+  // Appends tr counter-clockwise in the image (inner triangles by their layout positions).
+  void add(Triangle tr) {
+    auto& q = tr.v;
+    cv::Point2f A = pos[q[0]], B = pos[q[1]], C = pos[q[2]];
+    if (tr.region != Region::Background) A = L.to_px(lay[q[0]]), B = L.to_px(lay[q[1]]), C = L.to_px(lay[q[2]]);
+    if ((B - A).cross(C - A) < 0) std::swap(q[1], q[2]);
+    t.triangles.push_back(tr);
+  }
+  std::vector<cv::Point> poly16(const std::vector<int>& ids) const {
+    std::vector<cv::Point> p;
+    for (int i : ids) p.push_back(L.to_px(lay[i]) * 16);
+    return p;
+  }
+};
+
+// Interior triangles: Delaunay on a layout with the mouth opened a little, so the inner
+// lips get triangles between them (the stored positions stay the mean shape); those
+// inside the outline, with every curve an edge.
+std::vector<Triangle> delaunay_interior(const Builder& b, const Named& n, Triangulation& T) {
+  T.lay.resize(n.inner_count);
+  for (int i = 0; i < n.inner_count; ++i) T.lay[i] = b.v[i].p;
+  for (int i : {65, 66, 67}) T.lay[i].y += 0.05;
+  for (int i : {55, 56, 57, 58, 59}) T.lay[i].y += 0.05;
   cv::Subdiv2D sub(cv::Rect(-1000, -1000, 3000, 3000));
   std::map<std::pair<int, int>, int> at;
   auto key = [](cv::Point2f q) { return std::pair<int, int>(int(std::lround(q.x * 16)), int(std::lround(q.y * 16))); };
-  for (int i = 0; i < inner_count; ++i) {
-    cv::Point2f q = to_px(lay[i]);
+  for (int i = 0; i < n.inner_count; ++i) {
+    cv::Point2f q = T.L.to_px(T.lay[i]);
     sub.insert(q);
     at[key(q)] = i;
   }
-  std::vector<cv::Point> outline_poly;
-  for (int s : outline) outline_poly.push_back(to_px(lay[s]) * 16);
-  auto poly = [&](std::initializer_list<int> ids) {
-    std::vector<cv::Point> p;
-    for (int i : ids) p.push_back(to_px(lay[i]) * 16);
-    return p;
-  };
-  const auto mouth_poly = poly({60, 61, 62, 63, 64, 65, 66, 67});
-  const auto eye_r = poly({36, 37, lid32, 38, 39, 40, lid34, 41});
-  const auto eye_l = poly({42, 43, lid31, 44, 45, 46, lid33, 47});
+  const std::vector<cv::Point> outline_poly = T.poly16(n.outline);
   std::vector<cv::Vec6f> tris;
   sub.getTriangleList(tris);
-  auto orient = [&](Triangle tr) {
-    auto& q = tr.v;
-    cv::Point2f A = pos[q[0]], B = pos[q[1]], C = pos[q[2]];
-    if (tr.region != Region::Background) A = to_px(lay[q[0]]), B = to_px(lay[q[1]]), C = to_px(lay[q[2]]);
-    if ((B - A).cross(C - A) < 0) std::swap(q[1], q[2]);
-    t.triangles.push_back(tr);
-  };
   std::vector<Triangle> interior;
   for (const cv::Vec6f& f : tris) {
     Triangle tr;
@@ -320,21 +358,32 @@ int main() {
     if (cv::pointPolygonTest(outline_poly, c, false) < 0) continue;
     interior.push_back(tr);
   }
-  // The inner lips' polygon too, so that the mouth region is exactly its inside (without it
-  // Delaunay joined the outer upper-lip vertices 49/53 to the lower inner lip, and the drawn
-  // mouth opening reached into the upper lip by the corners).
-  Curves edges = t.curves;
+  // The inner lips' polygon too, so that the mouth region is exactly its inside: Delaunay
+  // alone may join the outer upper-lip vertices 49/53 to the lower inner lip, and the drawn
+  // mouth opening would reach into the upper lip by the corners.
+  Curves edges = T.t.curves;
   edges["inner_lips"] = {60, 61, 62, 63, 64, 65, 66, 67};
-  recover_edges(interior, lay, edges);
+  recover_edges(interior, T.lay, edges);
+  return interior;
+}
+
+// The interior triangles with their regions, then the outer band: two triangles per spoke
+// pair and ring, split along the shorter diagonal.
+void triangulate(const Builder& b, const Named& n, MeshTemplate& t, const Layout& L, const std::vector<cv::Point2f>& pos) {
+  Triangulation T{L, pos, {}, t};
+  std::vector<Triangle> interior = delaunay_interior(b, n, T);
+  const auto mouth_poly = T.poly16({60, 61, 62, 63, 64, 65, 66, 67});
+  const auto eye_r = T.poly16({36, 37, n.lid32, 38, 39, 40, n.lid34, 41});
+  const auto eye_l = T.poly16({42, 43, n.lid31, 44, 45, 46, n.lid33, 47});
   for (Triangle& tr : interior) {
-    cv::Point2f c = (to_px(lay[tr.v[0]]) + to_px(lay[tr.v[1]]) + to_px(lay[tr.v[2]])) * (16.f / 3);
+    cv::Point2f c = (L.to_px(T.lay[tr.v[0]]) + L.to_px(T.lay[tr.v[1]]) + L.to_px(T.lay[tr.v[2]])) * (16.f / 3);
     tr.region = cv::pointPolygonTest(mouth_poly, c, false) > 0 ? Region::MouthInterior
                 : cv::pointPolygonTest(eye_l, c, false) > 0 ? Region::EyeLeft
                 : cv::pointPolygonTest(eye_r, c, false) > 0 ? Region::EyeRight
                                                              : Region::Skin;
-    orient(tr);
+    T.add(tr);
   }
-  // The outer band: two triangles per spoke pair and ring, split along the shorter diagonal.
+  const int S = t.num_spokes;
   for (int s = 0; s < S; ++s)
     for (int r = 0; r < 3; ++r) {
       const int s1 = (s + 1) % S;
@@ -344,18 +393,17 @@ int main() {
       x.region = y.region = Region::Background;
       if (cv::norm(pos[a0] - pos[b1]) < cv::norm(pos[a1] - pos[b0])) x.v = {a0, a1, b1}, y.v = {a0, b1, b0};
       else x.v = {a0, a1, b0}, y.v = {a1, b1, b0};
-      orient(x), orient(y);
+      T.add(x), T.add(y);
     }
+}
 
-  t.vertices = b.v;
-  for (int i = 0; i < int(t.vertices.size()); ++i) t.vertices[i].p = b.v[i].p;
-
+json to_json(const MeshTemplate& t) {
   json j;
   j["format"] = "feri-face-mesh-template";
   j["name"] = t.name;
   j["version"] = t.version;
   j["units"] = "inter-ocular distance; eye centres at (-0.5, 0) and (0.5, 0); x right, y down (image)";
-  j["spokes"] = S;
+  j["spokes"] = t.num_spokes;
   j["ring_t"] = t.ring_t;
   j["corner_spokes"] = t.corner_spokes;
   j["vertices"] = json::array();
@@ -376,10 +424,11 @@ int main() {
   j["triangles"] = json::array();
   for (const Triangle& tr : t.triangles) j["triangles"].push_back({tr.v[0], tr.v[1], tr.v[2], region_name(tr.region)});
   j["curves"] = t.curves;
+  return j;
+}
 
-  for (const std::string& p : check_mesh_template(t)) std::fprintf(stderr, "problem: %s\n", p.c_str());
-  std::fprintf(stderr, "%zu vertices, %zu triangles\n", t.vertices.size(), t.triangles.size());
-  // One vertex per line keeps diffs of the data file readable.
+// One vertex per line keeps diffs of the data file readable.
+std::string format(const json& j) {
   std::string out = "{\n";
   bool first = true;
   for (auto it = j.begin(); it != j.end(); ++it) {
@@ -400,5 +449,33 @@ int main() {
       out += it->dump();
     }
   }
-  std::cout << out << "\n}\n";
+  return out + "\n}\n";
+}
+
+}  // namespace
+
+int main() {
+  Builder b;
+  Named n;
+  add_landmarks(b, n);
+  add_brow_rings(b, n);
+  add_fill(b, n);
+  add_outline(b, n);
+  n.inner_count = int(b.v.size());
+
+  MeshTemplate t;
+  t.name = "feri-face-mesh";
+  t.version = 4;
+  add_outer_rings(b, n, t);
+  const Layout layout;
+  const std::vector<cv::Point2f> pos = place_outer(b, n, t, layout);
+  set_mirrors(b, n, t);
+  set_depths(b, n);
+  set_curves(n, t);
+  triangulate(b, n, t, layout, pos);
+  t.vertices = b.v;
+
+  for (const std::string& p : check_mesh_template(t)) std::fprintf(stderr, "problem: %s\n", p.c_str());
+  std::fprintf(stderr, "%zu vertices, %zu triangles\n", t.vertices.size(), t.triangles.size());
+  std::cout << format(to_json(t));
 }
