@@ -27,7 +27,6 @@
 #include <cstdlib>
 #include <ctime>
 #include <cstdio>
-#include <optional>
 #include <filesystem>
 #include <functional>
 #include <map>
@@ -218,11 +217,7 @@ struct FaceScene {
   std::vector<fap::Frame> frames;
   std::vector<std::vector<cv::Point2f>> deformed;
   explicit FaceScene(int motion) {
-    std::optional<feri::render::LandmarkDetector> d;
-    model = feri::render::default_face([&]() -> const feri::render::LandmarkDetector& {
-      if (!d) d.emplace();
-      return *d;
-    });
+    model = feri::render::default_face();
     photo = cv::imread(model.photo.path.string(), cv::IMREAD_COLOR);
     for (const auto& v : model.mesh.vertices) rest.push_back(v.p);
     for (const auto& t : model.mesh.triangles) tris.push_back(t.v);

@@ -9,7 +9,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <numeric>
-#include <optional>
 #include <set>
 #include <string>
 #include <vector>
@@ -72,11 +71,7 @@ struct RendererFace {
   std::vector<int> vertex = std::vector<int>(68, -1);
 };
 inline RendererFace renderer_face() {
-  std::optional<feri::render::LandmarkDetector> det;
-  RendererFace r{feri::render::default_face([&]() -> const feri::render::LandmarkDetector& {
-    if (!det) det.emplace();
-    return *det;
-  })};
+  RendererFace r{feri::render::default_face()};
   for (size_t i = 0; i < r.face.mesh.vertices.size(); ++i)
     if (r.face.mesh.vertices[i].landmark >= 0) r.vertex[size_t(r.face.mesh.vertices[i].landmark)] = int(i);
   return r;

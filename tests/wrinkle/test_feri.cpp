@@ -259,11 +259,7 @@ class SyntheticPerformer : public ::testing::Test {
   static void SetUpTestSuite() {
     if (!data::find(data::Item::DefaultFace) || !data::find(data::Item::DlibLandmarks)) return;
     sy_ = new Synthetic;
-    std::optional<render::LandmarkDetector> det;
-    sy_->face = render::default_face([&]() -> const render::LandmarkDetector& {
-      if (!det) det.emplace();
-      return *det;
-    });
+    sy_->face = render::default_face();
     sy_->photo = render::read_image_bgr8(sy_->face.photo.path);
     sy_->furrows = paint_furrows(sy_->face, sy_->photo);
     sy_->folds = paint_folds(sy_->face);

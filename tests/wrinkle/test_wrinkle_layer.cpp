@@ -9,7 +9,6 @@
 #include <cstdlib>
 #include <memory>
 #include <opencv2/imgproc.hpp>
-#include <optional>
 #include <random>
 
 #include "feri/wrinkle/masks.h"
@@ -157,11 +156,7 @@ class WrinkleLayerTest : public ::testing::Test {
   static void SetUpTestSuite() {
     if (!data::find(data::Item::DefaultFace) || !data::find(data::Item::DlibLandmarks)) return;
     s_ = new Scene;
-    std::optional<render::LandmarkDetector> det;
-    s_->face = render::default_face([&]() -> const render::LandmarkDetector& {
-      if (!det) det.emplace();
-      return *det;
-    });
+    s_->face = render::default_face();
     s_->photo = render::read_image_bgr8(s_->face.photo.path);
     std::vector<cv::Point2f> rest;
     std::vector<render::Tri> tris;
