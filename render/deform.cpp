@@ -124,11 +124,11 @@ Deformer::Deformer(const FaceModel& face) {
 }
 
 // The brows lift the skin above the eyes, not the skin at the eye corners' level, which the
-// lateral canthal tendons hold to the bone. The spline alone carried 40-50% of a brow raise
-// to the skin just beside and below the (still) outer eye corners, 4.9 px of a 9.5 px raise
-// on the default face, shearing the skin round the corner. So the brows' share of each
-// passive vertex's motion fades to zero from kCanthalBand of the brows' height above the
-// line through the outer eye corners down to that line (smoothstep), and stays zero below it.
+// lateral canthal tendons hold to the bone. The spline alone carries much of a brow raise
+// to the skin just beside and below the (still) outer eye corners, shearing the skin round
+// the corner. So the brows' share of each passive vertex's motion fades to zero from
+// kCanthalBand of the brows' height above the line through the outer eye corners down to
+// that line (smoothstep), and stays zero below it.
 void Deformer::hold_canthal_skin(const FaceModel& face) {
   constexpr double kCanthalBand = 0.3;
   auto l = face.feature_points.find("3.7"), r = face.feature_points.find("3.8");

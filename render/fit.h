@@ -17,8 +17,8 @@ struct FitOptions {
   std::optional<int> face;   // pick this face (0-based, largest first) when several are found
   bool largest = false;      // pick the largest when several are found
   bool refine = true;        // false: affine placement only (for tests and comparisons)
-  // false: dlib's landmarks for HOG's box alone (~30 ms faster, but they jump by pixels
-  // with where the box lands; for comparisons). See LandmarkDetector::stable_landmarks.
+  // false: dlib's landmarks for HOG's box alone (faster, but they jump by pixels with
+  // where the box lands; for comparisons). See LandmarkDetector::stable_landmarks.
   bool stable_landmarks = true;
 };
 

@@ -40,8 +40,8 @@ std::vector<DetectedFace> LandmarkDetector::detect(const cv::Mat& bgr) const {
   cv::Mat grey;
   cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
   dlib::cv_image<unsigned char> view(grey);
-  // HOG's window is 80 px. Search at full size first (about 25 ms for 512x600); only when
-  // nothing is found in a smallish photo, search again upsampled (four times the pixels).
+  // HOG's window is 80 px. Search at full size first, the cheap search; only when nothing
+  // is found in a smallish photo, search again upsampled (four times the pixels).
   std::vector<dlib::rect_detection> dets;
   double scale = 1;
   impl_->detector(view, dets);
@@ -80,12 +80,13 @@ std::vector<cv::Point2f> LandmarkDetector::landmarks(const cv::Mat& bgr, const c
 namespace {
 
 // The canonical frame: the template's landmarks (unit inter-ocular distance) at kScale
-// pixels per IOD, and the predictor's box where HOG puts it on frontal faces (measured on
-// grace_hopper and franck: 2.63 IOD square, centred 0.5-0.68 IOD below the eyes).
+// pixels per IOD, and the predictor's box where HOG puts it on frontal faces (a square of
+// kBoxSide IODs, centred kBoxCentreY IODs below the eyes), so the predictor sees the box it
+// was trained on.
 constexpr double kScale = 150;        // above photo IODs of ~90 px, so rounding costs less
 constexpr double kBoxSide = 2.63, kBoxCentreY = 0.6;
 // The final pass averages the predictor over boxes shifted by up to kJitter IOD and
-// scaled by 1 +- kJitterScale (3 x 3 x 3 = 27 runs, ~30 ms): each run's answer jumps by
+// scaled by 1 +- kJitterScale (3 x 3 x 3 = 27 runs): each run's answer jumps by
 // pixels with tiny changes of the box (its trees' thresholds), their mean does not.
 constexpr double kJitter = 0.05, kJitterScale = 0.05;
 constexpr int kRecentre = 2;          // single-box passes before it

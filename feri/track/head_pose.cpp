@@ -153,8 +153,8 @@ cv::Point2f NeutralPose::apply(const RelativePose& p, size_t i, cv::Point2f q) c
 
 // The outer eye corners count for 0.3 in the pose fit: they follow the lids and the skin
 // above the corner (which a brow raise lifts) in the flow, in height, and in a blink also
-// sideways (franck's closing lid drags a corner 10 px inwards, read as a turn of 0.4 rad
-// with the pose's window depths); at full weight a brow raise reads as pitch and yaw, at 0
+// sideways (a closing lid drags the corner inwards, which would read as a turn); at full
+// weight a brow raise reads as pitch and yaw, at 0
 // the pose loses the lower lids' support.
 constexpr double kOuterCornerWeight = 0.3;
 

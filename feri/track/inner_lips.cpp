@@ -7,7 +7,7 @@
 // track well), each column of an open mouth runs lip, then teeth or cavity, then lip again.
 // Each lip's colour is sampled near its outer contour in the same frame, so it follows the
 // lighting and the person; the inner edges are where the colour leaves both. On a real
-// mouth the colour is less sure (franck's teeth are near his lower lip's colour, and the dark
+// mouth the colour is less sure (the teeth can be near the lower lip's colour, and the dark
 // line between closed lips is not lip either), so dlib's points move into the mouth only
 // over clear lip, and a closed mouth's contact line is left alone.
 #include <algorithm>
@@ -72,8 +72,8 @@ LipColour lip_colour(const cv::Mat& ycc, std::span<const cv::Point2f> lm, bool l
   // Samples 20-40% of the way from each outer lip point in kColumns to its inner one, on
   // those columns and halfway between them: the inner guesses may be off by a few pixels,
   // so the samples stay near the outer points, and the median and its absolute deviation
-  // ignore the few that miss. Each lip has its own: lit from above, franck's upper lip is
-  // darker than his lower one (luminance 100 against 145), whose colour is near his teeth's.
+  // ignore the few that miss. Each lip has its own: lit from above, an upper lip is darker
+  // than the lower one, whose colour can be near the teeth's.
   std::vector<float> ch[3];
   auto add = [&](cv::Point2f outer, cv::Point2f inner) {
     for (float f = 0.2f; f <= 0.4f + 1e-3f; f += 0.1f) {
@@ -169,12 +169,11 @@ void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& lm) {
                                             lm[size_t(c[3])].y - o.y);
     // Into the mouth only over clear lip. Where dlib errs on the renderer's mouth, it puts
     // an inner point on the teeth bands or short of them in the lip; but the colour may
-    // take a real mouth's teeth for lip (franck's lower lip and teeth differ by 2.5
-    // spreads: there the colour's edges lie inside dlib's, which are right).
-    // The dark line between closed lips is no opening either (franck's is 1-3 px: read as
-    // one, it moved his closed upper inner lip up by as much, and the auto neutral frame
-    // went from a closed mouth to a faint smile): the points move as far as the column is
-    // open (openness).
+    // take a real mouth's teeth for lip (where they are near the lower lip's colour, the
+    // colour's edges lie inside dlib's, which are right).
+    // The dark line between closed lips is no opening either (read as one, it would lift a
+    // closed upper inner lip by its width, and a closed mouth would read as a faint smile):
+    // the points move as far as the column is open (openness).
     if (e.open) {
       const float w = openness(e.lower - e.upper, iod);
       if (e.upper + o.y < up.y || e.upper_doubt < kThreshold / 2) up.y += (e.upper + o.y - up.y) * w;

@@ -40,7 +40,7 @@ void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& landmarks);
 // their lips' bodies: where each inner point would be had it moved from the neutral frame as
 // its outer counterpart did (the FAP of the same name with "_o": lower_t_midlip and
 // lower_t_midlip_o). The picture's point weighs 0.35 against the body's: the inner edges
-// read 1-3 px off the rendered vertices (the lower lip's inner part, the photo's line of
+// read a few pixels off the rendered vertices (the lower lip's inner part, the photo's line of
 // contact stretched open, reads as not lip), and lips mostly move as bodies (real FAP
 // streams move each inner point with its outer one). Where the lips meet, the
 // picture shows only the line of contact: each inner point stays on its side of it or

@@ -10,9 +10,8 @@ namespace feri {
 
 // The rule for --neutral-frame auto: among the frames with a face (of the first
 // `window_seconds` if it is positive; by default the whole video, because a performer does
-// not always start neutral: franck.mp4 smiles through its first 5 s, whose median mouth is
-// 1.01 inter-ocular distances wide against 0.76 over frames 0-949) whose mouth opening is
-// in the lowest quarter of theirs, the one minimising
+// not always start neutral, and the first seconds' medians would then be a smile's) whose
+// mouth opening is in the lowest quarter of theirs, the one minimising
 //   mouth opening + |mouth width - median| + |brow height - median| + |eye opening - median|
 //   + |yaw - median| + |pitch - median| + |roll - median|
 // with lengths in inter-ocular distances of the frame itself (stabilised, so scale-free) and

@@ -173,7 +173,7 @@ struct Tracker::Impl {
     // The small window follows a feature's own motion where the skin around it moves less
     // (a stretched lip corner, a raised brow); the jaw line's weak contour needs the larger
     // one, and so do the rigid landmarks on fast head motion, and the nose tip and nostrils:
-    // with the small window franck's tracked FAPs reproduce his real frames worse.
+    // with the small window the tracked FAPs reproduce a real performer's frames worse.
     const cv::Size small(opt.flow_window, opt.flow_window);
     auto in_small = [&](size_t i) { return i < nl && in_small_window(i); };
     // Points (landmarks first) from pyramid `a` to `b`, each with its group's window; the
@@ -225,9 +225,9 @@ struct Tracker::Impl {
         if (!status[i]) r.flow[i] = s(from_lm[i]);
       r.box_c = s(from_box_c);
       r.box_s = float(from_box_s * s.scale());
-      // The scale check on the similarity of all the rigid landmarks that tracked: the eye
-      // centres' distance (means of the eye contours, with the lids) fell to half in one
-      // frame on blinks in franck (three losses in 1200 frames), the nose held.
+      // The scale check on the similarity of all the rigid landmarks that tracked, not on
+      // the eye centres' distance (means of the eye contours, with the lids), which a blink
+      // can halve in one frame while the nose holds.
       const double ratio = s.scale();
       r.lost = ratio < 0.7 || ratio > 1.4;
     }

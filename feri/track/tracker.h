@@ -38,14 +38,13 @@ struct TrackOptions {
   double curve_correction = 0.5;  // drift correction: weight of the landmark curve over the flow point
   // Fusion of each landmark's flow with dlib's landmark. The flow is sub-pixel while the
   // texture holds, dlib is off by several pixels in ways that follow the expression and the
-  // pose (on the rendered default face it hardly follows an outward lip-corner stretch, 0-2
-  // px of 9, and misplaces the eye corners by up to 5 px on a head turn), so
-  // the flow carries the motion and dlib pulls it back only by drift_gain of the part of
-  // their disagreement beyond dlib_tolerance (inter-ocular distances), per frame, the
-  // disagreement averaged over drift_seconds (dlib's answer jumps from frame to frame where
-  // it is unsure). A landmark whose flow fails the forward-backward check (error above
-  // fb_limit IOD; from a quarter of it on, partly) moves as dlib's landmark does, keeping
-  // its offset from it.
+  // pose (on the rendered default face it hardly follows an outward lip-corner stretch, and
+  // it misplaces the eye corners on a head turn), so the flow carries the motion and dlib
+  // pulls it back only by drift_gain of the part of their disagreement beyond
+  // dlib_tolerance (inter-ocular distances), per frame, the disagreement averaged over
+  // drift_seconds (dlib's answer jumps from frame to frame where it is unsure). A landmark
+  // whose flow fails the forward-backward check (error above fb_limit IOD; from a quarter
+  // of it on, partly) moves as dlib's landmark does, keeping its offset from it.
   double dlib_tolerance = 0.1;
   // The tolerance on the outer lip points between the corners (49-53, 55-59): their flow
   // drifts as the lip deforms under its window, and dlib errs less there than at the

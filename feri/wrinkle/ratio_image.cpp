@@ -204,9 +204,8 @@ void RatioExtractor::align(const CurvePoints& curves, const cv::Mat& gray, const
     r.setTo(1.0f, (a < dark_) | (luma_r_ < dark_) | (masks_r_.W == 0));
     // The shading found so far (R, smoothed) put onto the reference: brightness constancy
     // then holds for the wrinkles too, and the flow sees only the texture's remaining shift.
-    // Without it the flow moves the texture onto the wrinkles (measured on the synthetic
-    // performer at 2% motion: corr(predicted, truth) 0.96 without flow, 0.78 with the raw
-    // flow, 0.91 with the shading put on).
+    // Without it the flow takes the wrinkles' shading for motion and moves the texture
+    // onto them.
     cv::GaussianBlur(r, shading, {0, 0}, opt_.flow_shading_sigma);
     cv::Mat(luma_r_.mul(shading)).convertTo(ref8, CV_8U);
     a.convertTo(a8, CV_8U);

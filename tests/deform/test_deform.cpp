@@ -361,7 +361,7 @@ TEST(Composite, ClosedLidsCoverThePupil) {
 // Eyes turned to the image's right (FAPs 23/24): the place the iris left, on its left,
 // shows sclera: brighter than the iris and near grey, neither a crescent of the photo's
 // own iris nor skin. (The default face's narrow eyes behind glasses show no sclera of
-// their own; its colour was once read off the lids: pink.)
+// their own, and a colour read off the lids would be pink.)
 TEST(Composite, TurnedEyesShowScleraWhereTheIrisWas) {
   const cv::Mat out = render_with({{23, 30000}, {24, 30000}}).out;
   const double eye_width = cv::norm(face().feature_points.at("3.7") - face().feature_points.at("3.11"));

@@ -431,14 +431,11 @@ TEST_F(SyntheticPerformer, PredictedFeriMatchesTruthOnHeldOutFaps) {
 
 // Under the full motion of the FAPs, the FERI is limited by how well the frame is aligned to
 // the reference: on this grainy, wrinkled photo a texture shift of a few tenths of a pixel
-// is as strong as the shading. Measured (corr(predicted, truth)): stabilised only 0.09,
-// curves only 0.30, curves and flow 0.54; the alignment's RMS error against the renderer's
-// mesh on W_R is 0.65 canonical pixels with the curves alone, 0.40 with the flow. The rigid
-// ERI with the renderer's own mesh (no alignment error) against the truth as extracted:
-// 0.94 (0.48 when the frame was resampled in the canonical frame before the mesh sampled
-// it, 0.71 sampled once with the old absolute dark guard of 10, 0.85 when the frame was
-// low-passed in its own geometry, where the raised brows compress the forehead). The
-// issue's 0.9 stays out of reach at this motion with the curves and flow.
+// is as strong as the shading. So the guards are relative: the curves align much better
+// than stabilisation alone, and the flow adds to the curves. The rigid ERI with the
+// renderer's own mesh has no alignment error, so it must reach the truth as extracted:
+// what it misses is the extraction's own sampling (the frame sampled once, through the
+// mesh, in its own geometry) or its dark guard.
 TEST_F(SyntheticPerformer, AlignmentUnderFullMotion) {
   motion_ = 1.0;
   const SyntheticRun flow = train({});

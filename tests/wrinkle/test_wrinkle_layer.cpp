@@ -223,8 +223,8 @@ class WrinkleLayerTest : public ::testing::Test {
 Scene* WrinkleLayerTest::s_ = nullptr;
 
 // Tolerance: no channel value more than 1 grey level off the reference, and at most 0.1% of
-// W's values off at all (float rounding: the blur applied before or after the weighted sum,
-// float or double sums; measured: at most 19 of the ~544,000 values of W in six frames).
+// W's values off at all: float rounding (the blur applied before or after the weighted sum,
+// float or double sums) moves only the odd value across a rounding boundary.
 TEST_F(WrinkleLayerTest, MatchesTheReferenceImplementation) {
   auto m = std::make_shared<const WrinkleModel>(synthetic_model(*s_->extractor, s_->face, 6, 7));
   // The last options run the layer on three threads (two helpers).
@@ -333,7 +333,7 @@ TEST_F(WrinkleLayerTest, WrongSizesAreClearErrors) {
 // They differ where the warp resamples R a second time and along W's edge (the rest W
 // carried by the mesh against W of the deformed curves), so the bar is on the wrinkle
 // itself: the same darkening, within half a grey level on average and 2 on 99% of W's
-// values (measured: 0.14-0.24 and 1, against the wrinkles' own 5-10 grey levels).
+// values, well under the wrinkles' own depth of several grey levels.
 TEST_F(WrinkleLayerTest, PhotoPathRendersWhatTheFramePathRenders) {
   auto m = std::make_shared<const WrinkleModel>(synthetic_model(*s_->extractor, s_->face, 6, 7));
   WrinkleLayer frame_layer(m, s_->face, {});
