@@ -7,23 +7,15 @@
 #include <opencv2/imgproc.hpp>
 
 #include "render/composite.h"
-#include "render/default_face.h"
 #include "render/deform.h"
-#include "render/image_io.h"
+#include "tests/render/default_face_photo.h"
 
 using namespace feri::render;
 
 namespace {
 
-const FaceModel& face() {
-  static const FaceModel m = default_face();
-  return m;
-}
-
-const cv::Mat& photo() {
-  static const cv::Mat p = read_image_bgr8(face().photo.path);
-  return p;
-}
+using fixtures::face;
+using fixtures::photo;
 
 fap::Frame frame_with(std::initializer_list<std::pair<int, double>> values) {
   fap::Frame f;

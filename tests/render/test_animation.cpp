@@ -9,24 +9,16 @@
 
 #include "fap/fap.h"
 #include "render/animation.h"
-#include "render/default_face.h"
-#include "render/image_io.h"
 #include "render/video.h"
+#include "tests/render/default_face_photo.h"
 
 using namespace feri::render;
 namespace fs = std::filesystem;
 
 namespace {
 
-const FaceModel& face() {
-  static const FaceModel m = default_face();
-  return m;
-}
-
-const cv::Mat& photo() {
-  static const cv::Mat p = read_image_bgr8(face().photo.path);
-  return p;
-}
+using fixtures::face;
+using fixtures::photo;
 
 // Three frames: at rest, the jaw open, the tongue out (which the mesh cannot show).
 std::string three_frames() {
