@@ -189,6 +189,15 @@ WrinkleLayer::WrinkleLayer(std::shared_ptr<const WrinkleModel> model, const rend
     throw std::invalid_argument("wrinkle layer: the model's canonical mesh has " + std::to_string(model_->mesh.size()) +
                                 " vertices but the face has " + std::to_string(target.mesh.vertices.size()) +
                                 " (a different mesh template)");
+  smooth_components();
+  select_triangles();
+  coef_.resize(size_t(model_->components()));
+  prepare_masks();
+  prepare_photo(target);
+}
+
+// The mean and the eigen FERIs smoothed once (the smoothing is linear), on support_.
+void WrinkleLayer::smooth_components() {
   const WrinkleModel& m = *model_;
   const cv::Size cs = m.canonical;
   auto blur = [&](cv::Mat& img) {
@@ -224,7 +233,12 @@ WrinkleLayer::WrinkleLayer(std::shared_ptr<const WrinkleModel> model, const rend
     gather(e, basis_.col(k));
   }
   values_.resize(n);
+}
 
+// The model's triangles that can change the frame, and whether each needs clamping.
+void WrinkleLayer::select_triangles() {
+  const WrinkleModel& m = *model_;
+  const cv::Size cs = m.canonical;
   // Only triangles whose canonical footprint reaches the support can change the frame. A
   // pixel mapped through a triangle samples R within the triangle's bounding box widened by
   // one pixel (bilinear), so that box is the (conservative) footprint: a sliver may hold no
@@ -255,8 +269,11 @@ WrinkleLayer::WrinkleLayer(std::shared_ptr<const WrinkleModel> model, const rend
                mc[size_t(v)].x <= float(cs.width - 1) - margin && mc[size_t(v)].y <= float(cs.height - 1) - margin;
     tri_inside_.push_back(inside);
   }
-  coef_.resize(size_t(m.components()));
+}
 
+// The mask polygons' vertices per curve and their sample angles.
+void WrinkleLayer::prepare_masks() {
+  const WrinkleModel& m = *model_;
   for (int c = 0; c < render::kNumCurves; ++c) {
     auto it = mesh_->curves.find(render::kCurves[size_t(c)].name);
     std::vector<int> idx;
@@ -271,8 +288,13 @@ WrinkleLayer::WrinkleLayer(std::shared_ptr<const WrinkleModel> model, const rend
     cos_.push_back(std::cos(kTwoPi * i / kMaskSamples));
     sin_.push_back(std::sin(kTwoPi * i / kMaskSamples));
   }
+}
 
-  // apply_to_photo: the rest mesh's W pixel by pixel, with its place in R.
+// apply_to_photo's fixed work on the target's rest mesh.
+void WrinkleLayer::prepare_photo(const render::FaceModel& target) {
+  const WrinkleModel& m = *model_;
+  const cv::Size cs = m.canonical;
+  // The rest mesh's W pixel by pixel, with its place in R.
   photo_size_ = {target.photo.width, target.photo.height};
   std::vector<cv::Point2f> rest;
   for (const auto& v : target.mesh.vertices) rest.push_back(v.p);

@@ -62,6 +62,11 @@ class WrinkleLayer {
   void apply_ratio_to_photo(const cv::Mat& photo, cv::Mat& source, const cv::Mat& R);
 
  private:
+  // The constructor's stages, in order.
+  void smooth_components();
+  void select_triangles();
+  void prepare_masks();
+  void prepare_photo(const render::FaceModel& target);
   void ratio(const fap::Frame& f);                                        // r_ for frame f
   void check_photo(const cv::Mat& photo, const cv::Mat& source) const;
   void multiply_photo(const cv::Mat& photo, cv::Mat& source);             // r_ into the photo's rest W
