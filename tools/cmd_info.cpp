@@ -43,6 +43,114 @@ struct Planes {
   }
 };
 
+// What one pass over the file finds.
+struct Scan {
+  Range ranges[fap::kNumFaps + 1];
+  int64_t visemes = 0, expressions = 0;
+  int64_t first = 0, last = 0, frames = 0;
+  double duration = 0;
+  Planes planes;
+};
+
+void scan(fap::Source& r, Scan& s) {
+  fap::Frame f;
+  while (r.next(f)) {
+    if (r.fba()) s.planes.add(r.fba()->plane(), f.number);
+    if (r.frames_read() == 1) s.first = f.number;
+    s.last = f.number;
+    for (int n = 3; n <= fap::kNumFaps; ++n) {
+      if (!f.has(n)) continue;
+      Range& g = s.ranges[n];
+      ++g.frames;
+      g.min = std::min(g.min, f.value(n));
+      g.max = std::max(g.max, f.value(n));
+    }
+    s.visemes += f.has(fap::kViseme) && (f.viseme.select1 || f.viseme.select2);
+    s.expressions += f.has(fap::kExpression) && (f.expression.intensity1 || f.expression.intensity2);
+  }
+  s.frames = r.frames_read();
+  s.duration = double(s.frames) / r.header().rate.value();
+  if (r.fba()) s.planes.bits = r.fba()->bits_read();
+}
+
+nlohmann::json fba_json(const Scan& s) {
+  const Planes& planes = s.planes;
+  nlohmann::json runs = nlohmann::json::array();
+  for (const Planes::Run& k : planes.runs)
+    runs.push_back({{"kind", k.intra ? "intra" : "predictive"}, {"first_frame", k.first_frame}, {"planes", k.count}});
+  return {{"bytes", (planes.bits + 7) / 8},
+          {"bits_per_second", s.duration > 0 ? double(planes.bits) / s.duration : 0.0},
+          {"intra_planes", planes.intra},
+          {"predictive_planes", planes.predictive},
+          {"fap_quant", planes.quants},
+          {"planes", runs}};
+}
+
+// One entry per transmitted FAP.
+nlohmann::json faps_json(const Scan& s) {
+  nlohmann::json faps = nlohmann::json::array();
+  for (int n = 3; n <= fap::kNumFaps; ++n) {
+    const Range& g = s.ranges[n];
+    if (!g.frames) continue;
+    const bool moves = g.min != 0 || g.max != 0;
+    const fap::FapInfo& fi = fap::fap_info(n);
+    faps.push_back({{"fap", n}, {"name", fi.name}, {"unit", fap::unit_name(fi.unit)}, {"frames", g.frames},
+                    {"min", g.min}, {"max", g.max}, {"moves", moves}});
+  }
+  return faps;
+}
+
+void print_json(fap::Source& r, const Scan& s, const nlohmann::json& faps) {
+  const fap::Header& h = r.header();
+  nlohmann::json j = {{"file", r.file()},
+                      {"version", h.version},
+                      {"name", h.name},
+                      {"fps", h.rate.value()},
+                      {"rate", {{"num", h.rate.num}, {"den", h.rate.den}}},
+                      {"declared_frames", h.declared},
+                      {"frames", s.frames},
+                      {"first_frame_number", s.first},
+                      {"last_frame_number", s.last},
+                      {"duration_s", s.duration},
+                      {"viseme_frames", s.visemes},
+                      {"expression_frames", s.expressions},
+                      {"warnings", r.warnings()},
+                      {"faps", faps}};
+  if (r.fba()) j["fba"] = fba_json(s);
+  std::printf("%s\n", j.dump(2).c_str());
+}
+
+void print_text(fap::Source& r, const Scan& s, const nlohmann::json& faps) {
+  const fap::Header& h = r.header();
+  std::printf("file      %s\n", r.file().c_str());
+  std::printf("version   %s\n", h.version.c_str());
+  std::printf("name      %s\n", h.name.c_str());
+  std::printf("rate      %s fps (%lld/%lld)\n", fap::format_rate(h.rate).c_str(), static_cast<long long>(h.rate.num),
+              static_cast<long long>(h.rate.den));
+  std::printf("frames    %lld (header declares %lld; numbers %lld..%lld)\n", static_cast<long long>(s.frames),
+              static_cast<long long>(h.declared), static_cast<long long>(s.first), static_cast<long long>(s.last));
+  std::printf("duration  %.3f s\n", s.duration);
+  std::printf("visemes   %lld frames    expressions %lld frames\n", static_cast<long long>(s.visemes),
+              static_cast<long long>(s.expressions));
+  if (r.fba()) {
+    const Planes& planes = s.planes;
+    std::string q;
+    for (int x : planes.quants) q += (q.empty() ? "" : ", ") + std::to_string(x);
+    std::printf("bitstream FBA, %lld bytes, %.0f bit/s, fap_quant %s\n", static_cast<long long>((planes.bits + 7) / 8),
+                s.duration > 0 ? double(planes.bits) / s.duration : 0.0, q.c_str());
+    std::printf("planes    %lld intra, %lld predictive: %s\n", static_cast<long long>(planes.intra),
+                static_cast<long long>(planes.predictive), planes.summary().c_str());
+  }
+  int moving = 0;
+  for (const auto& j : faps) moving += j["moves"].get<bool>();
+  std::printf("FAPs      %d transmitted, %d move\n", int(faps.size()), moving);
+  for (const auto& j : faps)
+    std::printf("  %2d %-22s %-5s %8lld frames  %8g .. %-8g%s\n", j["fap"].get<int>(),
+                j["name"].get<std::string>().c_str(), j["unit"].get<std::string>().c_str(),
+                static_cast<long long>(j["frames"].get<int64_t>()), j["min"].get<double>(), j["max"].get<double>(),
+                j["moves"].get<bool>() ? "" : "  (still)");
+}
+
 }  // namespace
 
 Action setup_info(CLI::App& app) {
@@ -54,96 +162,13 @@ Action setup_info(CLI::App& app) {
   app.add_flag("--strict", *strict, "Treat every tolerated deviation as an error");
   return [=] {
     fap::Source r = open_fap(*in, *strict);
-    const fap::Header& h = r.header();
-    Range ranges[fap::kNumFaps + 1];
-    int64_t visemes = 0, expressions = 0;
-    int64_t first = 0, last = 0;
-    fap::Frame f;
-    Planes planes;
-    while (r.next(f)) {
-      if (r.fba()) planes.add(r.fba()->plane(), f.number);
-      if (r.frames_read() == 1) first = f.number;
-      last = f.number;
-      for (int n = 3; n <= fap::kNumFaps; ++n) {
-        if (!f.has(n)) continue;
-        Range& g = ranges[n];
-        ++g.frames;
-        g.min = std::min(g.min, f.value(n));
-        g.max = std::max(g.max, f.value(n));
-      }
-      visemes += f.has(fap::kViseme) && (f.viseme.select1 || f.viseme.select2);
-      expressions += f.has(fap::kExpression) && (f.expression.intensity1 || f.expression.intensity2);
-    }
-    int64_t frames = r.frames_read();
-    double duration = double(frames) / h.rate.value();
-    nlohmann::json fba;
-    if (r.fba()) {
-      planes.bits = r.fba()->bits_read();
-      nlohmann::json runs = nlohmann::json::array();
-      for (const Planes::Run& k : planes.runs)
-        runs.push_back({{"kind", k.intra ? "intra" : "predictive"}, {"first_frame", k.first_frame}, {"planes", k.count}});
-      fba = {{"bytes", (planes.bits + 7) / 8},
-             {"bits_per_second", duration > 0 ? double(planes.bits) / duration : 0.0},
-             {"intra_planes", planes.intra},
-             {"predictive_planes", planes.predictive},
-             {"fap_quant", planes.quants},
-             {"planes", runs}};
-    }
-    nlohmann::json faps = nlohmann::json::array();
-    int transmitted = 0, moving = 0;
-    for (int n = 3; n <= fap::kNumFaps; ++n) {
-      const Range& g = ranges[n];
-      if (!g.frames) continue;
-      ++transmitted;
-      bool moves = g.min != 0 || g.max != 0;
-      moving += moves;
-      const fap::FapInfo& fi = fap::fap_info(n);
-      faps.push_back({{"fap", n}, {"name", fi.name}, {"unit", fap::unit_name(fi.unit)}, {"frames", g.frames},
-                      {"min", g.min}, {"max", g.max}, {"moves", moves}});
-    }
-    if (*json) {
-      nlohmann::json j = {{"file", r.file()},
-                          {"version", h.version},
-                          {"name", h.name},
-                          {"fps", h.rate.value()},
-                          {"rate", {{"num", h.rate.num}, {"den", h.rate.den}}},
-                          {"declared_frames", h.declared},
-                          {"frames", frames},
-                          {"first_frame_number", first},
-                          {"last_frame_number", last},
-                          {"duration_s", duration},
-                          {"viseme_frames", visemes},
-                          {"expression_frames", expressions},
-                          {"warnings", r.warnings()},
-                          {"faps", faps}};
-      if (r.fba()) j["fba"] = fba;
-      std::printf("%s\n", j.dump(2).c_str());
-      return 0;
-    }
-    std::printf("file      %s\n", r.file().c_str());
-    std::printf("version   %s\n", h.version.c_str());
-    std::printf("name      %s\n", h.name.c_str());
-    std::printf("rate      %s fps (%lld/%lld)\n", fap::format_rate(h.rate).c_str(), static_cast<long long>(h.rate.num),
-                static_cast<long long>(h.rate.den));
-    std::printf("frames    %lld (header declares %lld; numbers %lld..%lld)\n", static_cast<long long>(frames),
-                static_cast<long long>(h.declared), static_cast<long long>(first), static_cast<long long>(last));
-    std::printf("duration  %.3f s\n", duration);
-    std::printf("visemes   %lld frames    expressions %lld frames\n", static_cast<long long>(visemes),
-                static_cast<long long>(expressions));
-    if (r.fba()) {
-      std::string q;
-      for (int x : planes.quants) q += (q.empty() ? "" : ", ") + std::to_string(x);
-      std::printf("bitstream FBA, %lld bytes, %.0f bit/s, fap_quant %s\n", static_cast<long long>((planes.bits + 7) / 8),
-                  duration > 0 ? double(planes.bits) / duration : 0.0, q.c_str());
-      std::printf("planes    %lld intra, %lld predictive: %s\n", static_cast<long long>(planes.intra),
-                  static_cast<long long>(planes.predictive), planes.summary().c_str());
-    }
-    std::printf("FAPs      %d transmitted, %d move\n", transmitted, moving);
-    for (const auto& j : faps)
-      std::printf("  %2d %-22s %-5s %8lld frames  %8g .. %-8g%s\n", j["fap"].get<int>(),
-                  j["name"].get<std::string>().c_str(), j["unit"].get<std::string>().c_str(),
-                  static_cast<long long>(j["frames"].get<int64_t>()), j["min"].get<double>(), j["max"].get<double>(),
-                  j["moves"].get<bool>() ? "" : "  (still)");
+    Scan s;
+    scan(r, s);
+    const nlohmann::json faps = faps_json(s);
+    if (*json)
+      print_json(r, s, faps);
+    else
+      print_text(r, s, faps);
     return 0;
   };
 }
