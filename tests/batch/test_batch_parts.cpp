@@ -16,20 +16,12 @@
 #include "feri/batch/results.h"
 #include "feri/batch/shard.h"
 #include "feri/batch/slurm.h"
+#include "tests/scratch_dir.h"
 
 namespace fs = std::filesystem;
 using namespace feri::batch;
 
 namespace {
-
-struct Scratch {
-  fs::path dir = fs::temp_directory_path() / ("feri-batch-parts-" + std::to_string(getpid()));
-  Scratch() { fs::create_directories(dir); }
-  ~Scratch() {
-    std::error_code ec;
-    fs::remove_all(dir, ec);
-  }
-};
 
 void write(const fs::path& p, const std::string& s) { std::ofstream(p, std::ios::binary) << s; }
 
@@ -69,7 +61,7 @@ TEST(InputsHash, LabelsAndBytesBothCount) {
 }
 
 TEST(Record, DoneOnlyWithTheSameInputsAndTheSameOutput) {
-  Scratch s;
+  const ScratchDir s("feri-batch-parts");
   const fs::path out = s.dir / "a.mkv";
   EXPECT_FALSE(is_done(out, "h1", false));
   write(out, "video");
@@ -92,7 +84,7 @@ TEST(Record, DoneOnlyWithTheSameInputsAndTheSameOutput) {
 }
 
 TEST(Results, OneJsonObjectPerLineFromManyThreads) {
-  Scratch s;
+  const ScratchDir s("feri-batch-parts");
   const fs::path p = s.dir / "r.jsonl";
   {
     ResultsFile f(p);
@@ -125,7 +117,7 @@ TEST(Results, OneJsonObjectPerLineFromManyThreads) {
 }
 
 TEST(FileLock, HoldersTakeTurns) {
-  Scratch s;
+  const ScratchDir s("feri-batch-parts");
   std::atomic<int> inside{0}, most{0};
   std::vector<std::thread> ts;
   for (int t = 0; t < 4; ++t)

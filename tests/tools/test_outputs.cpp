@@ -15,6 +15,8 @@
 #include <string>
 #include <thread>
 
+#include "tests/scratch_dir.h"
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -42,15 +44,6 @@ std::string q(const fs::path& p) {
   return s;
 }
 
-struct Scratch {
-  fs::path dir = fs::temp_directory_path() / ("feri-outputs-" + std::to_string(getpid()));
-  Scratch() { fs::create_directories(dir); }
-  ~Scratch() {
-    std::error_code ec;
-    fs::remove_all(dir, ec);
-  }
-};
-
 // A FAP file of `frames` frames opening the jaw and back.
 fs::path write_fap(const fs::path& p, int frames) {
   std::ofstream o(p);
@@ -64,7 +57,7 @@ fs::path write_fap(const fs::path& p, int frames) {
 }  // namespace
 
 TEST(Outputs, AnErrorNamesTheOutputNotItsTemporaryFile) {
-  Scratch s;
+  const ScratchDir s("feri-outputs");
   const fs::path out = s.dir / "o9.mp4";
   const Result r = sh(std::string(FERI_BIN) + " render -q " + q(write_fap(s.dir / "a.fap", 2)) + " -o " + q(out) +
                    " --audio " + q(s.dir / "no-such-sound.wav"));
@@ -75,7 +68,7 @@ TEST(Outputs, AnErrorNamesTheOutputNotItsTemporaryFile) {
 }
 
 TEST(Outputs, ARenderKilledWithSigkillLeavesNoFile) {
-  Scratch s;
+  const ScratchDir s("feri-outputs");
   const fs::path fap = write_fap(s.dir / "long.fap", 3000), outdir = s.dir / "out";
   fs::create_directories(outdir);
   const pid_t pid = fork();
@@ -110,7 +103,7 @@ TEST(Outputs, ARenderKilledWithSigkillLeavesNoFile) {
 
 TEST(Outputs, VideoStreamsThroughAPipeIntoFfprobe) {
   if (!ok(sh("command -v ffprobe"))) GTEST_SKIP() << "ffprobe is absent (Debian's ffmpeg package; scripts/setup installs it)";
-  Scratch s;
+  const ScratchDir s("feri-outputs");
   const fs::path fap = write_fap(s.dir / "six.fap", 6);
   for (const char* kind : {"ffv1", "h264-mkv", "ts", "y4m"}) {
     SCOPED_TRACE(kind);
@@ -126,7 +119,7 @@ TEST(Outputs, VideoStreamsThroughAPipeIntoFfprobe) {
 }
 
 TEST(Outputs, TrackReadsVideoFromStandardInput) {
-  Scratch s;
+  const ScratchDir s("feri-outputs");
   const fs::path fap = write_fap(s.dir / "ten.fap", 10), out = s.dir / "tracked.fap";
   const Result r = sh(std::string(FERI_BIN) + " render -q " + q(fap) + " -o - --kind ffv1 | " + FERI_BIN + " track -q - -o " + q(out));
   ASSERT_TRUE(ok(r)) << r.out;
