@@ -212,9 +212,9 @@ TEST(Composite, OpenMouthShowsTheCavityNotSkin) {
 }
 
 // The mouth's inside follows each column's own opening: a mouth opened only at one side
-// (the lower lip's right midpoint pulled down, the middle closed) shows it there. (The
-// cavity once faded with the middle's opening, so this showed the photo's stretched lip
-// line.) There the upper teeth show, as they do under a lip pulled down.
+// (the lower lip's right midpoint pulled down, the middle closed) shows it there, not the
+// photo's stretched lip line, as a cavity faded with the middle's opening would. There the
+// upper teeth show, as they do under a lip pulled down.
 TEST(Composite, MouthOpenAtOneSideShowsTheInsideThere) {
   const auto [pts, out] = render_with({{11, -300}, {58, -300}});
   cv::Point2f top = pts[size_t(vertex("2.7"))], bottom = pts[size_t(vertex("2.9"))];
