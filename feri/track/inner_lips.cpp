@@ -23,7 +23,6 @@
 #include "feri/track/inner_lips.h"
 #include "feri/track/landmark_geometry.h"
 #include "feri/track/landmark_map.h"
-#include "render/bilinear.h"
 #include "render/face_model.h"
 
 namespace feri {
@@ -48,11 +47,21 @@ float openness(float gap, double iod) {
   return std::clamp((gap - min_opening) / min_opening, 0.f, 1.f);
 }
 
-// The bilinear sample of a CV_32FC3 image, the mean of the columns x-1, x, x+1 (the lip
-// line's texture and the codec's noise averaged a little across).
+// Bilinear sample of a CV_32FC3 image, the mean of the columns x-1, x, x+1 (the lip line's
+// texture and the codec's noise averaged a little across).
 cv::Vec3f sample(const cv::Mat& img, float x, float y) {
   cv::Vec3f sum(0, 0, 0);
-  for (int dx = -1; dx <= 1; ++dx) sum += render::sample_bilinear<cv::Vec3f>(img, x + float(dx), y);
+  const float ys = std::clamp(y, 0.f, float(img.rows - 1));
+  const int y0 = int(ys), y1 = std::min(y0 + 1, img.rows - 1);
+  const float fy = ys - float(y0);
+  for (int dx = -1; dx <= 1; ++dx) {
+    const float xs = std::clamp(x + float(dx), 0.f, float(img.cols - 1));
+    const int x0 = int(xs), x1 = std::min(x0 + 1, img.cols - 1);
+    const float fx = xs - float(x0);
+    const cv::Vec3f top = img.at<cv::Vec3f>(y0, x0) * (1 - fx) + img.at<cv::Vec3f>(y0, x1) * fx;
+    const cv::Vec3f bottom = img.at<cv::Vec3f>(y1, x0) * (1 - fx) + img.at<cv::Vec3f>(y1, x1) * fx;
+    sum += top * (1 - fy) + bottom * fy;
+  }
   return sum / 3.f;
 }
 
