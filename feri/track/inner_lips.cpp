@@ -48,7 +48,9 @@ float openness(float gap, double iod) {
 }
 
 // Bilinear sample of a CV_32FC3 image, the mean of the columns x-1, x, x+1 (the lip line's
-// texture and the codec's noise averaged a little across).
+// texture and the codec's noise averaged a little across). Weighted sums, not
+// render::sample_bilinear's lerp: the two differ in the last float bit, and the tracker's
+// results on real motion follow that bit.
 cv::Vec3f sample(const cv::Mat& img, float x, float y) {
   cv::Vec3f sum(0, 0, 0);
   const float ys = std::clamp(y, 0.f, float(img.rows - 1));
