@@ -31,6 +31,7 @@
 #include "feri/track/neutral_frame.h"
 #include "feri/track/output.h"
 #include "feri/track/track.h"
+#include "feri/track/track_faps.h"
 #include "render/data_paths.h"
 #include "render/default_face.h"
 #include "render/deform.h"
@@ -218,6 +219,57 @@ TEST_F(Franck, CommandWritesTheFapFileCurvesAndOverlay) {
   EXPECT_EQ(n, 48);
   EXPECT_EQ(listing(d), (std::set<std::string>{"f.fap", "c.json", "o.mkv"}));
   if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
+}
+
+// The same as a program embedding the library runs it: one call (feri::track_faps) writes
+// the FAP stream and the curves it returns, and the FAPs are encode_track's of its track.
+TEST_F(Franck, LibraryCallWritesTheFapsAndCurvesItReturns) {
+  auto video = feri::data::find(Item::FranckVideo);
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> faps(std::tmpfile(), std::fclose), curves(std::tmpfile(), std::fclose);
+  ASSERT_TRUE(faps && curves);
+  feri::TrackFapsOptions o;
+  o.track.max_frames = 24;
+  o.neutral = 5;
+  o.curves = "curves.json";
+  o.curves_file = curves.get();
+  feri::TrackedFaps r;
+  {
+    fap::Sink sink(faps.get(), false);
+    r = feri::track_faps(video->string(), *det_, sink, o);
+  }
+  ASSERT_EQ(r.track.frames.size(), 24u);
+  EXPECT_EQ(r.first_lost, -1);
+  EXPECT_EQ(r.encoded.neutral, 5);
+  const feri::Encoded again = feri::encode_track(r.track, 5);
+  ASSERT_EQ(again.frames.size(), r.encoded.frames.size());
+  for (size_t i = 0; i < again.frames.size(); ++i) EXPECT_EQ(again.frames[i], r.encoded.frames[i]) << "frame " << i;
+
+  auto read_all = [](std::FILE* f) {
+    std::string s(size_t(std::ftell(f)), '\0');
+    std::rewind(f);
+    EXPECT_EQ(std::fread(s.data(), 1, s.size(), f), s.size());
+    return s;
+  };
+  std::fflush(faps.get());
+  std::fflush(curves.get());
+  EXPECT_EQ(read_all(curves.get()), feri::curves_json(r.track));
+  const std::string bytes = read_all(faps.get());
+  fap::Source in = fap::Source::from_memory(bytes, "faps");
+  EXPECT_EQ(in.header().name, "franck");
+  EXPECT_EQ(in.header().rate, (fap::Rational{24, 1}));
+  fap::Frame f;
+  size_t n = 0;
+  for (; in.next(f); ++n) {
+    ASSERT_LT(n, r.encoded.frames.size());
+    const fap::Frame& want = r.encoded.frames[n];
+    EXPECT_EQ(f.mask, want.mask) << "frame " << n;
+    for (int k = 1; k <= fap::kNumFaps; ++k) {
+      if (want.has(k)) {
+        EXPECT_EQ(f.value(k), want.value(k)) << "frame " << n << " FAP " << k;
+      }
+    }
+  }
+  EXPECT_EQ(n, r.encoded.frames.size());
 }
 
 // The tracked stream written as FBA carries the same FAPs as the .fap file, each within half
