@@ -7,23 +7,15 @@
 #include <opencv2/imgproc.hpp>
 
 #include "render/composite.h"
-#include "render/default_face.h"
 #include "render/deform.h"
-#include "render/image_io.h"
+#include "tests/render/default_face_photo.h"
 
 using namespace feri::render;
 
 namespace {
 
-const FaceModel& face() {
-  static const FaceModel m = default_face();
-  return m;
-}
-
-const cv::Mat& photo() {
-  static const cv::Mat p = read_image_bgr8(face().photo.path);
-  return p;
-}
+using fixtures::face;
+using fixtures::photo;
 
 fap::Frame frame_with(std::initializer_list<std::pair<int, double>> values) {
   fap::Frame f;
@@ -220,9 +212,9 @@ TEST(Composite, OpenMouthShowsTheCavityNotSkin) {
 }
 
 // The mouth's inside follows each column's own opening: a mouth opened only at one side
-// (the lower lip's right midpoint pulled down, the middle closed) shows it there. (The
-// cavity once faded with the middle's opening, so this showed the photo's stretched lip
-// line.) There the upper teeth show, as they do under a lip pulled down.
+// (the lower lip's right midpoint pulled down, the middle closed) shows it there, not the
+// photo's stretched lip line, as a cavity faded with the middle's opening would. There the
+// upper teeth show, as they do under a lip pulled down.
 TEST(Composite, MouthOpenAtOneSideShowsTheInsideThere) {
   const auto [pts, out] = render_with({{11, -300}, {58, -300}});
   cv::Point2f top = pts[size_t(vertex("2.7"))], bottom = pts[size_t(vertex("2.9"))];
@@ -361,7 +353,7 @@ TEST(Composite, ClosedLidsCoverThePupil) {
 // Eyes turned to the image's right (FAPs 23/24): the place the iris left, on its left,
 // shows sclera: brighter than the iris and near grey, neither a crescent of the photo's
 // own iris nor skin. (The default face's narrow eyes behind glasses show no sclera of
-// their own; its colour was once read off the lids: pink.)
+// their own, and a colour read off the lids would be pink.)
 TEST(Composite, TurnedEyesShowScleraWhereTheIrisWas) {
   const cv::Mat out = render_with({{23, 30000}, {24, 30000}}).out;
   const double eye_width = cv::norm(face().feature_points.at("3.7") - face().feature_points.at("3.11"));
