@@ -205,59 +205,90 @@ bool taps_inside(const RowMap& r, int w, int h, int x0, int x1) {
 
 #if FERI_WARP_AVX2
 #define FERI_AVX2 __attribute__((target("avx2")))
-// One channel of eight pixels: the taps' bytes (of the 32 bits gathered at each top-left tap
-// and at the tap right of it, in the row and the row below) paired as 16-bit values and
-// multiplied with the paired weights, rounded as the scalar path rounds.
-template <int C>
-FERI_AVX2 inline __m256i channel_avx2(__m256i g00, __m256i g01, __m256i g10, __m256i g11, __m256i wtop, __m256i wbot) {
-  const __m256i low = _mm256_set1_epi32(0xFF), high = _mm256_set1_epi32(0xFF0000);
-  const __m256i top = _mm256_or_si256(_mm256_and_si256(_mm256_srli_epi32(g00, 8 * C), low),
-                                      _mm256_and_si256(_mm256_slli_epi32(g01, 16 - 8 * C), high));
-  const __m256i bottom = _mm256_or_si256(_mm256_and_si256(_mm256_srli_epi32(g10, 8 * C), low),
-                                         _mm256_and_si256(_mm256_slli_epi32(g11, 16 - 8 * C), high));
-  const __m256i sum = _mm256_add_epi32(_mm256_madd_epi16(top, wtop), _mm256_madd_epi16(bottom, wbot));
-  return _mm256_srai_epi32(_mm256_add_epi32(sum, _mm256_set1_epi32(1 << (2 * kInterBits - 1))), 2 * kInterBits);
+// Four pixels' 8-byte tap pairs (b g r of the top-left tap, then of the tap right of it),
+// at base + offset + delta, one pixel per 64-bit lane. Plain loads: on the CPUs measured a
+// gather of the same bytes cost more than the whole rest of the loop.
+FERI_AVX2 inline __m256i taps4_avx2(const uchar* base, const int* off, int delta) {
+  int64_t q[4];
+  for (int i = 0; i < 4; ++i) std::memcpy(&q[i], base + off[i] + delta, 8);
+  const __m128i lo = _mm_insert_epi64(_mm_cvtsi64_si128(q[0]), q[1], 1);
+  const __m128i hi = _mm_insert_epi64(_mm_cvtsi64_si128(q[2]), q[3], 1);
+  return _mm256_inserti128_si256(_mm256_castsi128_si256(lo), hi, 1);
 }
 
-// Eight pixels at a time of an unclamped span from x, while eight are left (the first
-// half's 16-byte store runs 4 bytes into the second half, which is stored after it).
-// Returns where it stopped; the same sums as the other paths, so the same pixels.
-FERI_AVX2 int warp_span_avx2(const RowMap& r, const uchar* base, int step, uchar* d, int x, int x1) {
+// Four pixels (lanes as taps4_avx2's), each channel interpolated across the row first and
+// then down: (p00 (32-fx) + p01 fx) (32-fy) + (p10 (32-fx) + p11 fx) fy is the scalar
+// path's sum, term for term. wx holds (32-fx, fx) as bytes, wy_even/wy_odd (32-fy, fy) as
+// 16-bit pairs for the pixels in each half's first and second 64-bit lane. Returns per
+// 128-bit half two pixels of b g r and a spare channel, 16 bits each.
+FERI_AVX2 inline __m256i bilinear4_avx2(__m256i top, __m256i bottom, __m256i wx, __m256i wy_even, __m256i wy_odd) {
+  // b0 g0 r0 b1 g1 r1 . . -> b0 b1 g0 g1 r0 r1 . . in each 64-bit lane
+  const __m256i pairs = _mm256_setr_epi8(0, 3, 1, 4, 2, 5, 6, 7, 8, 11, 9, 12, 10, 13, 14, 15,  //
+                                         0, 3, 1, 4, 2, 5, 6, 7, 8, 11, 9, 12, 10, 13, 14, 15);
+  const __m256i t = _mm256_maddubs_epi16(_mm256_shuffle_epi8(top, pairs), wx);  // at most 255 * 32
+  const __m256i b = _mm256_maddubs_epi16(_mm256_shuffle_epi8(bottom, pairs), wx);
+  const __m256i half = _mm256_set1_epi32(1 << (2 * kInterBits - 1));
+  const __m256i even = _mm256_madd_epi16(_mm256_unpacklo_epi16(t, b), wy_even);
+  const __m256i odd = _mm256_madd_epi16(_mm256_unpackhi_epi16(t, b), wy_odd);
+  return _mm256_packs_epi32(_mm256_srai_epi32(_mm256_add_epi32(even, half), 2 * kInterBits),
+                            _mm256_srai_epi32(_mm256_add_epi32(odd, half), 2 * kInterBits));
+}
+
+// An unclamped span from x to x1, eight pixels at a time; the lanes past x1 of the last
+// eight repeat x1's pixel (whose taps are inside) and are not stored. The same sums as the
+// other paths, so the same pixels.
+FERI_AVX2 void warp_span_avx2(const RowMap& r, const uchar* base, int step, uchar* d, int x, int x1) {
   const __m256d vax = _mm256_set1_pd(r.ax), vay = _mm256_set1_pd(r.ay), eight = _mm256_set1_pd(8.0);
+  const __m256d last = _mm256_set1_pd(double(x1));
   const __m256i vX0 = _mm256_set1_epi32(r.X0), vY0 = _mm256_set1_epi32(r.Y0);
   const __m256i frac = _mm256_set1_epi32(kInterSize - 1), one = _mm256_set1_epi32(kInterSize);
   const __m256i vstep = _mm256_set1_epi32(step), pixel = _mm256_set1_epi32(3);  // bytes per pixel
   const __m256i pack = _mm256_setr_epi8(0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1,  //
                                         0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1);
-  const int* b = reinterpret_cast<const int*>(base);
+  // Which pixel's weights each 32-bit lane takes: the byte weights per 64-bit lane of
+  // pixels 0-3 and 4-7; the 16-bit ones per 128-bit half of the even and odd pixels.
+  const __m256i wx_lo = _mm256_setr_epi32(0, 0, 1, 1, 2, 2, 3, 3), wx_hi = _mm256_setr_epi32(4, 4, 5, 5, 6, 6, 7, 7);
+  const __m256i wy_lo_even = _mm256_setr_epi32(0, 0, 0, 0, 2, 2, 2, 2), wy_lo_odd = _mm256_setr_epi32(1, 1, 1, 1, 3, 3, 3, 3);
+  const __m256i wy_hi_even = _mm256_setr_epi32(4, 4, 4, 4, 6, 6, 6, 6), wy_hi_odd = _mm256_setr_epi32(5, 5, 5, 5, 7, 7, 7, 7);
+  alignas(32) int off[8];
   __m256d vx0 = _mm256_setr_pd(x, x + 1, x + 2, x + 3), vx1 = _mm256_setr_pd(x + 4, x + 5, x + 6, x + 7);
-  for (; x + 7 <= x1; x += 8, d += 24) {
+  for (; x <= x1; x += 8, d += 24) {
+    const __m256d xa = _mm256_min_pd(vx0, last), xb = _mm256_min_pd(vx1, last);
+    vx0 = _mm256_add_pd(vx0, eight), vx1 = _mm256_add_pd(vx1, eight);
     const __m256i X = _mm256_srai_epi32(
-        _mm256_add_epi32(_mm256_setr_m128i(_mm256_cvtpd_epi32(_mm256_mul_pd(vax, vx0)), _mm256_cvtpd_epi32(_mm256_mul_pd(vax, vx1))), vX0),
+        _mm256_add_epi32(_mm256_setr_m128i(_mm256_cvtpd_epi32(_mm256_mul_pd(vax, xa)), _mm256_cvtpd_epi32(_mm256_mul_pd(vax, xb))), vX0),
         kAbBits - kInterBits);
     const __m256i Y = _mm256_srai_epi32(
-        _mm256_add_epi32(_mm256_setr_m128i(_mm256_cvtpd_epi32(_mm256_mul_pd(vay, vx0)), _mm256_cvtpd_epi32(_mm256_mul_pd(vay, vx1))), vY0),
+        _mm256_add_epi32(_mm256_setr_m128i(_mm256_cvtpd_epi32(_mm256_mul_pd(vay, xa)), _mm256_cvtpd_epi32(_mm256_mul_pd(vay, xb))), vY0),
         kAbBits - kInterBits);
-    vx0 = _mm256_add_pd(vx0, eight), vx1 = _mm256_add_pd(vx1, eight);
     const __m256i fx = _mm256_and_si256(X, frac), fy = _mm256_and_si256(Y, frac);
-    const __m256i off = _mm256_add_epi32(_mm256_mullo_epi32(_mm256_srai_epi32(Y, kInterBits), vstep),
-                                         _mm256_mullo_epi32(_mm256_srai_epi32(X, kInterBits), pixel));
-    const __m256i below = _mm256_add_epi32(off, vstep);
-    const __m256i g00 = _mm256_i32gather_epi32(b, off, 1), g01 = _mm256_i32gather_epi32(b, _mm256_add_epi32(off, pixel), 1);
-    const __m256i g10 = _mm256_i32gather_epi32(b, below, 1), g11 = _mm256_i32gather_epi32(b, _mm256_add_epi32(below, pixel), 1);
-    const __m256i wx = _mm256_or_si256(_mm256_sub_epi32(one, fx), _mm256_slli_epi32(fx, 16));  // (32 - fx, fx)
-    const __m256i wtop = _mm256_mullo_epi32(wx, _mm256_sub_epi32(one, fy)), wbot = _mm256_mullo_epi32(wx, fy);
-    __m256i bgr = channel_avx2<0>(g00, g01, g10, g11, wtop, wbot);
-    bgr = _mm256_or_si256(bgr, _mm256_slli_epi32(channel_avx2<1>(g00, g01, g10, g11, wtop, wbot), 8));
-    bgr = _mm256_or_si256(bgr, _mm256_slli_epi32(channel_avx2<2>(g00, g01, g10, g11, wtop, wbot), 16));
-    bgr = _mm256_shuffle_epi8(bgr, pack);  // per half: 4 pixels of 3 bytes, then 4 spare bytes
-    _mm_storeu_si128(reinterpret_cast<__m128i*>(d), _mm256_castsi256_si128(bgr));
-    const __m128i second = _mm256_extracti128_si256(bgr, 1);
-    _mm_storel_epi64(reinterpret_cast<__m128i*>(d + 12), second);
-    const uint32_t last = uint32_t(_mm_cvtsi128_si32(_mm_srli_si128(second, 8)));
-    std::memcpy(d + 20, &last, 4);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(off),
+                       _mm256_add_epi32(_mm256_mullo_epi32(_mm256_srai_epi32(Y, kInterBits), vstep),
+                                        _mm256_mullo_epi32(_mm256_srai_epi32(X, kInterBits), pixel)));
+    __m256i wx = _mm256_or_si256(_mm256_sub_epi32(one, fx), _mm256_slli_epi32(fx, 8));  // bytes 32 - fx, fx
+    wx = _mm256_or_si256(wx, _mm256_slli_epi32(wx, 16));
+    const __m256i wy = _mm256_or_si256(_mm256_sub_epi32(one, fy), _mm256_slli_epi32(fy, 16));  // 32 - fy, fy
+    const __m256i lo = bilinear4_avx2(taps4_avx2(base, off, 0), taps4_avx2(base, off, step),
+                                      _mm256_permutevar8x32_epi32(wx, wx_lo), _mm256_permutevar8x32_epi32(wy, wy_lo_even),
+                                      _mm256_permutevar8x32_epi32(wy, wy_lo_odd));
+    const __m256i hi = bilinear4_avx2(taps4_avx2(base, off + 4, 0), taps4_avx2(base, off + 4, step),
+                                      _mm256_permutevar8x32_epi32(wx, wx_hi), _mm256_permutevar8x32_epi32(wy, wy_hi_even),
+                                      _mm256_permutevar8x32_epi32(wy, wy_hi_odd));
+    // 64-bit lanes of pixels 0 1, 4 5, 2 3, 6 7 -> in order, then 4 pixels of 3 bytes per half
+    const __m256i bgr = _mm256_shuffle_epi8(_mm256_permute4x64_epi64(_mm256_packus_epi16(lo, hi), 0xD8), pack);
+    if (x + 7 <= x1) {  // the first half's 16-byte store runs 4 bytes into the second half, stored after it
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(d), _mm256_castsi256_si128(bgr));
+      const __m128i second = _mm256_extracti128_si256(bgr, 1);
+      _mm_storel_epi64(reinterpret_cast<__m128i*>(d + 12), second);
+      const uint32_t last4 = uint32_t(_mm_cvtsi128_si32(_mm_srli_si128(second, 8)));
+      std::memcpy(d + 20, &last4, 4);
+    } else {
+      alignas(32) uchar out[32];
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(out), _mm256_castsi256_si128(bgr));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(out + 12), _mm256_extracti128_si256(bgr, 1));
+      std::memcpy(d, out, size_t(3 * (x1 - x + 1)));
+    }
   }
-  return x;
 }
 
 const bool kHasAvx2 = __builtin_cpu_supports("avx2");
@@ -275,9 +306,9 @@ void warp_span(const RowMap& r, const cv::Mat& src, uchar* drow, int x0, int x1)
 #if FERI_WARP_SSE2
   if constexpr (!Clamp) {
 #if FERI_WARP_AVX2
-    if (kHasAvx2 && x1 - x >= 7) {
-      x = warp_span_avx2(r, base, int(step), d, x, x1);
-      d = drow + 3 * x;
+    if (kHasAvx2) {
+      warp_span_avx2(r, base, int(step), d, x, x1);
+      return;
     }
 #endif
     // Two pixels at a time: both coordinates of both pixels rounded in one instruction
