@@ -193,14 +193,21 @@ struct RowMap {
   int Y(int x) const { return (Y0 + round_int(ay * x)) >> (kAbBits - kInterBits); }
 };
 
-// Whether every tap of the span [x0, x1] lies where the unclamped path may read (8 bytes
-// from each tap pair: columns 0..w-3, rows 0..h-2). The map is monotone along the row, so
-// the span's two ends bound it. A triangle that reaches the image border (clamp) mostly
-// has spans well inside: those take the vector path, with the same pixels.
-bool taps_inside(const RowMap& r, int w, int h, int x0, int x1) {
-  const int ix0 = r.X(x0) >> kInterBits, ix1 = r.X(x1) >> kInterBits;
-  const int iy0 = r.Y(x0) >> kInterBits, iy1 = r.Y(x1) >> kInterBits;
-  return std::min(ix0, ix1) >= 0 && std::max(ix0, ix1) <= w - 3 && std::min(iy0, iy1) >= 0 && std::max(iy0, iy1) <= h - 2;
+// Whether every tap of pixel x lies where the unclamped path may read (8 bytes from each
+// tap pair: columns 0..w-3, rows 0..h-2).
+bool taps_inside(const RowMap& r, int w, int h, int x) {
+  const int ix = r.X(x) >> kInterBits, iy = r.Y(x) >> kInterBits;
+  return ix >= 0 && ix <= w - 3 && iy >= 0 && iy <= h - 2;
+}
+
+// The pixels of the span [x0, x1] whose taps are inside, [a, b] (empty if a > b). The map
+// is monotone along the row, so they are one run and the others lie at the span's ends: a
+// triangle reaching the image border (clamp) clamps only those, and the rest of its span
+// takes the vector path, with the same pixels.
+void inside_run(const RowMap& r, int w, int h, int x0, int x1, int& a, int& b) {
+  a = x0, b = x1;
+  while (a <= b && !taps_inside(r, w, h, a)) ++a;
+  while (b > a && !taps_inside(r, w, h, b)) --b;
 }
 
 #if FERI_WARP_AVX2
@@ -424,10 +431,18 @@ void Warper::warp(const cv::Mat& src, std::span<const cv::Point2f> src_pts, std:
         if (x0 > x1) continue;
         count += x1 - x0 + 1;
         const RowMap r(t, y);
-        if (!vector_ || (t.clamp && !taps_inside(r, w, h, x0, x1)))
-          warp_span<true>(r, src, dst.ptr(y), x0, x1);
-        else
-          warp_span<false>(r, src, dst.ptr(y), x0, x1);
+        uchar* row = dst.ptr(y);
+        if (!vector_) {
+          warp_span<true>(r, src, row, x0, x1);
+        } else if (!t.clamp) {
+          warp_span<false>(r, src, row, x0, x1);
+        } else {
+          int a, b;
+          inside_run(r, w, h, x0, x1, a, b);
+          if (x0 < a) warp_span<true>(r, src, row, x0, a - 1);
+          if (a <= b) warp_span<false>(r, src, row, a, b);
+          if (std::max(a, b + 1) <= x1) warp_span<true>(r, src, row, std::max(a, b + 1), x1);
+        }
       }
     }
     pixels.fetch_add(count, std::memory_order_relaxed);

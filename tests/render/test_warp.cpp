@@ -231,6 +231,35 @@ TEST(Warp, VectorPathsGiveTheScalarPathsPixels) {
   }
 }
 
+TEST(Warp, VectorPathsGiveTheScalarPathsPixelsWhereSamplesLeaveTheImage) {
+  // A grid whose source reaches past every side of the image, turned and shifted: spans of
+  // every length whose first or last pixels sample outside (clamped) and the rest inside.
+  cv::Mat img = photo();
+  std::vector<cv::Point2f> src;
+  std::vector<Tri> tris;
+  const int cols = 15, rows = 17;
+  for (int j = 0; j < rows; ++j)
+    for (int i = 0; i < cols; ++i)
+      src.emplace_back(-9.7f + float(i) * float(img.cols + 19) / (cols - 1), -8.3f + float(j) * float(img.rows + 17) / (rows - 1));
+  for (int j = 0; j + 1 < rows; ++j)
+    for (int i = 0; i + 1 < cols; ++i) {
+      const int v = j * cols + i;
+      tris.push_back({v, v + 1, v + cols});
+      tris.push_back({v + 1, v + cols + 1, v + cols});
+    }
+  for (double angle : {-2.5, 1.5, 4.0}) {
+    cv::Mat fwd = cv::getRotationMatrix2D(cv::Point2f(255.5f, 300.2f), angle, 0.99);
+    fwd.at<double>(0, 2) += angle;
+    const auto dst = transform_points(fwd, src);
+    Warper fast(1), reference(1, false);
+    cv::Mat a, b;
+    fast.warp(img, src, dst, tris, a);
+    reference.warp(img, src, dst, tris, b);
+    EXPECT_GT(fast.last_stats().pixels_warped, int64_t(img.total() * 9 / 10));
+    EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0) << angle;
+  }
+}
+
 TEST(Warp, BadInputThrows) {
   cv::Mat img(10, 10, CV_8UC3, cv::Scalar::all(0)), out;
   std::vector<cv::Point2f> p = {{0, 0}, {9, 0}, {0, 9}}, q = {{0, 0}, {9, 0}};
