@@ -212,33 +212,44 @@ void inside_run(const RowMap& r, int w, int h, int x0, int x1, int& a, int& b) {
 
 #if FERI_WARP_AVX2
 #define FERI_AVX2 __attribute__((target("avx2")))
-// Four pixels' 8-byte tap pairs (b g r of the top-left tap, then of the tap right of it),
-// at base + offset + delta, one pixel per 64-bit lane. Plain loads: on the CPUs measured a
-// gather of the same bytes cost more than the whole rest of the loop.
-FERI_AVX2 inline __m256i taps4_avx2(const uchar* base, const int* off, int delta) {
+// Pixels k and k + 4 of eight, one per 128-bit half: each half holds the pixel's 8 bytes
+// from its top-left tap (b g r of it and of the tap right of it), then the 8 below. Plain
+// loads: on the CPUs measured a gather of the same bytes cost more than the rest of the loop.
+FERI_AVX2 inline __m256i taps_avx2(const uchar* top, const uchar* bottom, const int* off, int k) {
   int64_t q[4];
-  for (int i = 0; i < 4; ++i) std::memcpy(&q[i], base + off[i] + delta, 8);
+  std::memcpy(&q[0], top + off[k], 8);
+  std::memcpy(&q[1], bottom + off[k], 8);
+  std::memcpy(&q[2], top + off[k + 4], 8);
+  std::memcpy(&q[3], bottom + off[k + 4], 8);
   const __m128i lo = _mm_insert_epi64(_mm_cvtsi64_si128(q[0]), q[1], 1);
   const __m128i hi = _mm_insert_epi64(_mm_cvtsi64_si128(q[2]), q[3], 1);
   return _mm256_inserti128_si256(_mm256_castsi128_si256(lo), hi, 1);
 }
 
-// Four pixels (lanes as taps4_avx2's), each channel interpolated across the row first and
+// The two pixels of taps_avx2's halves, each channel interpolated across the row first and
 // then down: (p00 (32-fx) + p01 fx) (32-fy) + (p10 (32-fx) + p11 fx) fy is the scalar
-// path's sum, term for term. wx holds (32-fx, fx) as bytes, wy_even/wy_odd (32-fy, fy) as
-// 16-bit pairs for the pixels in each half's first and second 64-bit lane. Returns per
-// 128-bit half two pixels of b g r and a spare channel, 16 bits each.
-FERI_AVX2 inline __m256i bilinear4_avx2(__m256i top, __m256i bottom, __m256i wx, __m256i wy_even, __m256i wy_odd) {
-  // b0 g0 r0 b1 g1 r1 . . -> b0 b1 g0 g1 r0 r1 . . in each 64-bit lane
-  const __m256i pairs = _mm256_setr_epi8(0, 3, 1, 4, 2, 5, 6, 7, 8, 11, 9, 12, 10, 13, 14, 15,  //
-                                         0, 3, 1, 4, 2, 5, 6, 7, 8, 11, 9, 12, 10, 13, 14, 15);
-  const __m256i t = _mm256_maddubs_epi16(_mm256_shuffle_epi8(top, pairs), wx);  // at most 255 * 32
-  const __m256i b = _mm256_maddubs_epi16(_mm256_shuffle_epi8(bottom, pairs), wx);
-  const __m256i half = _mm256_set1_epi32(1 << (2 * kInterBits - 1));
-  const __m256i even = _mm256_madd_epi16(_mm256_unpacklo_epi16(t, b), wy_even);
-  const __m256i odd = _mm256_madd_epi16(_mm256_unpackhi_epi16(t, b), wy_odd);
-  return _mm256_packs_epi32(_mm256_srai_epi32(_mm256_add_epi32(even, half), 2 * kInterBits),
-                            _mm256_srai_epi32(_mm256_add_epi32(odd, half), 2 * kInterBits));
+// path's sum, term for term. wx holds (32-fx, fx) as bytes, wy (32-fy, fy) as 16-bit
+// values, for each half's pixel. Returns per half b g r and a spare channel, 32 bits each.
+FERI_AVX2 inline __m256i bilinear2_avx2(__m256i taps, __m256i wx, __m256i wy) {
+  // top b0 b1 g0 g1 r0 r1, bottom b0 b1 ..., then the spare bytes: the pairs of each sum
+  const __m256i pairs = _mm256_setr_epi8(0, 3, 8, 11, 1, 4, 9, 12, 2, 5, 10, 13, 6, 7, 14, 15,  //
+                                         0, 3, 8, 11, 1, 4, 9, 12, 2, 5, 10, 13, 6, 7, 14, 15);
+  const __m256i rows = _mm256_maddubs_epi16(_mm256_shuffle_epi8(taps, pairs), wx);  // at most 255 * 32
+  const __m256i sum = _mm256_madd_epi16(rows, wy);
+  return _mm256_srai_epi32(_mm256_add_epi32(sum, _mm256_set1_epi32(1 << (2 * kInterBits - 1))), 2 * kInterBits);
+}
+
+// Copies n < 24 bytes with a few overlapping moves (n is a multiple of 3).
+inline void copy_short(uchar* d, const uchar* s, size_t n) {
+  if (n >= 16) {
+    std::memcpy(d, s, 16), std::memcpy(d + n - 16, s + n - 16, 16);
+  } else if (n >= 8) {
+    std::memcpy(d, s, 8), std::memcpy(d + n - 8, s + n - 8, 8);
+  } else if (n >= 4) {
+    std::memcpy(d, s, 4), std::memcpy(d + n - 4, s + n - 4, 4);
+  } else {
+    std::memcpy(d, s, 2), d[n - 1] = s[n - 1];
+  }
 }
 
 // An unclamped span from x to x1, eight pixels at a time; the lanes past x1 of the last
@@ -252,11 +263,6 @@ FERI_AVX2 void warp_span_avx2(const RowMap& r, const uchar* base, int step, ucha
   const __m256i vstep = _mm256_set1_epi32(step), pixel = _mm256_set1_epi32(3);  // bytes per pixel
   const __m256i pack = _mm256_setr_epi8(0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1,  //
                                         0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1);
-  // Which pixel's weights each 32-bit lane takes: the byte weights per 64-bit lane of
-  // pixels 0-3 and 4-7; the 16-bit ones per 128-bit half of the even and odd pixels.
-  const __m256i wx_lo = _mm256_setr_epi32(0, 0, 1, 1, 2, 2, 3, 3), wx_hi = _mm256_setr_epi32(4, 4, 5, 5, 6, 6, 7, 7);
-  const __m256i wy_lo_even = _mm256_setr_epi32(0, 0, 0, 0, 2, 2, 2, 2), wy_lo_odd = _mm256_setr_epi32(1, 1, 1, 1, 3, 3, 3, 3);
-  const __m256i wy_hi_even = _mm256_setr_epi32(4, 4, 4, 4, 6, 6, 6, 6), wy_hi_odd = _mm256_setr_epi32(5, 5, 5, 5, 7, 7, 7, 7);
   alignas(32) int off[8];
   __m256d vx0 = _mm256_setr_pd(x, x + 1, x + 2, x + 3), vx1 = _mm256_setr_pd(x + 4, x + 5, x + 6, x + 7);
   for (; x <= x1; x += 8, d += 24) {
@@ -272,17 +278,18 @@ FERI_AVX2 void warp_span_avx2(const RowMap& r, const uchar* base, int step, ucha
     _mm256_store_si256(reinterpret_cast<__m256i*>(off),
                        _mm256_add_epi32(_mm256_mullo_epi32(_mm256_srai_epi32(Y, kInterBits), vstep),
                                         _mm256_mullo_epi32(_mm256_srai_epi32(X, kInterBits), pixel)));
+    // Read back from memory: cheaper than extracting each lane.
+    __asm__("" : "+m"(off));
     __m256i wx = _mm256_or_si256(_mm256_sub_epi32(one, fx), _mm256_slli_epi32(fx, 8));  // bytes 32 - fx, fx
     wx = _mm256_or_si256(wx, _mm256_slli_epi32(wx, 16));
     const __m256i wy = _mm256_or_si256(_mm256_sub_epi32(one, fy), _mm256_slli_epi32(fy, 16));  // 32 - fy, fy
-    const __m256i lo = bilinear4_avx2(taps4_avx2(base, off, 0), taps4_avx2(base, off, step),
-                                      _mm256_permutevar8x32_epi32(wx, wx_lo), _mm256_permutevar8x32_epi32(wy, wy_lo_even),
-                                      _mm256_permutevar8x32_epi32(wy, wy_lo_odd));
-    const __m256i hi = bilinear4_avx2(taps4_avx2(base, off + 4, 0), taps4_avx2(base, off + 4, step),
-                                      _mm256_permutevar8x32_epi32(wx, wx_hi), _mm256_permutevar8x32_epi32(wy, wy_hi_even),
-                                      _mm256_permutevar8x32_epi32(wy, wy_hi_odd));
-    // 64-bit lanes of pixels 0 1, 4 5, 2 3, 6 7 -> in order, then 4 pixels of 3 bytes per half
-    const __m256i bgr = _mm256_shuffle_epi8(_mm256_permute4x64_epi64(_mm256_packus_epi16(lo, hi), 0xD8), pack);
+    const uchar* below = base + step;
+#define FERI_PIXELS(k, imm) bilinear2_avx2(taps_avx2(base, below, off, k), _mm256_shuffle_epi32(wx, imm), _mm256_shuffle_epi32(wy, imm))
+    const __m256i p01 = _mm256_packs_epi32(FERI_PIXELS(0, 0x00), FERI_PIXELS(1, 0x55));  // pixels 0 1 | 4 5
+    const __m256i p23 = _mm256_packs_epi32(FERI_PIXELS(2, 0xAA), FERI_PIXELS(3, 0xFF));  // pixels 2 3 | 6 7
+#undef FERI_PIXELS
+    // 4 pixels of 4 bytes per half -> 4 pixels of 3 bytes, then 4 spare bytes
+    const __m256i bgr = _mm256_shuffle_epi8(_mm256_packus_epi16(p01, p23), pack);
     if (x + 7 <= x1) {  // the first half's 16-byte store runs 4 bytes into the second half, stored after it
       _mm_storeu_si128(reinterpret_cast<__m128i*>(d), _mm256_castsi256_si128(bgr));
       const __m128i second = _mm256_extracti128_si256(bgr, 1);
@@ -293,7 +300,7 @@ FERI_AVX2 void warp_span_avx2(const RowMap& r, const uchar* base, int step, ucha
       alignas(32) uchar out[32];
       _mm_storeu_si128(reinterpret_cast<__m128i*>(out), _mm256_castsi256_si128(bgr));
       _mm_storeu_si128(reinterpret_cast<__m128i*>(out + 12), _mm256_extracti128_si256(bgr, 1));
-      std::memcpy(d, out, size_t(3 * (x1 - x + 1)));
+      copy_short(d, out, size_t(3 * (x1 - x + 1)));
     }
   }
 }
