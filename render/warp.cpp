@@ -309,7 +309,7 @@ const bool kHasAvx2 = __builtin_cpu_supports("avx2");
 #endif
 
 template <bool Clamp>
-void warp_span(const RowMap& r, const cv::Mat& src, uchar* drow, int x0, int x1) {
+void warp_span(const RowMap& r, const cv::Mat& src, uchar* drow, int x0, int x1, [[maybe_unused]] bool avx2 = false) {
   const int w = src.cols, h = src.rows;
   const size_t step = src.step[0];
   const uchar* base = src.data;
@@ -320,7 +320,7 @@ void warp_span(const RowMap& r, const cv::Mat& src, uchar* drow, int x0, int x1)
 #if FERI_WARP_SSE2
   if constexpr (!Clamp) {
 #if FERI_WARP_AVX2
-    if (kHasAvx2) {
+    if (avx2) {
       warp_span_avx2(r, base, int(step), d, x, x1);
       return;
     }
@@ -380,7 +380,7 @@ void warp_span(const RowMap& r, const cv::Mat& src, uchar* drow, int x0, int x1)
 }  // namespace
 
 
-Warper::Warper(int threads, bool vector) : vector_(vector) {
+Warper::Warper(int threads, Path path) : path_(path) {
   pool_ = std::make_unique<TaskPool>(threads);
 }
 Warper::~Warper() = default;
@@ -421,6 +421,11 @@ void Warper::warp(const cv::Mat& src, std::span<const cv::Point2f> src_pts, std:
   const int nthreads = threads();
   const int bands = std::min(h, nthreads == 1 ? 1 : nthreads * 6);
   std::atomic<int64_t> pixels{0};
+#if FERI_WARP_AVX2
+  const bool avx2 = path_ == Path::kBest && kHasAvx2;
+#else
+  const bool avx2 = false;
+#endif
   std::function<void(int)> job = [&](int b) {
     const int r0 = int(int64_t(h) * b / bands), r1 = int(int64_t(h) * (b + 1) / bands);  // [r0, r1)
     const size_t row_bytes = size_t(w) * 3;
@@ -439,15 +444,15 @@ void Warper::warp(const cv::Mat& src, std::span<const cv::Point2f> src_pts, std:
         count += x1 - x0 + 1;
         const RowMap r(t, y);
         uchar* row = dst.ptr(y);
-        if (!vector_) {
+        if (path_ == Path::kScalar) {
           warp_span<true>(r, src, row, x0, x1);
         } else if (!t.clamp) {
-          warp_span<false>(r, src, row, x0, x1);
+          warp_span<false>(r, src, row, x0, x1, avx2);
         } else {
           int a, b;
           inside_run(r, w, h, x0, x1, a, b);
           if (x0 < a) warp_span<true>(r, src, row, x0, a - 1);
-          if (a <= b) warp_span<false>(r, src, row, a, b);
+          if (a <= b) warp_span<false>(r, src, row, a, b, avx2);
           if (std::max(a, b + 1) <= x1) warp_span<true>(r, src, row, std::max(a, b + 1), x1);
         }
       }

@@ -37,10 +37,11 @@ using Tri = std::array<int, 3>;  // vertex indices
 
 class Warper {
  public:
+  // How pixels are sampled: kBest on the fastest path the CPU has (AVX2, else SSE2). The
+  // others are for tests, which check that every path gives the scalar path's pixels.
+  enum class Path { kScalar, kSse2, kBest };
   // threads: worker count including the calling thread; 0 = std::thread::hardware_concurrency().
-  // vector = false samples every pixel on the scalar path: the reference that the SSE2 and
-  // AVX2 paths (chosen by the CPU) must equal pixel for pixel, for tests.
-  explicit Warper(int threads = 0, bool vector = true);
+  explicit Warper(int threads = 0, Path path = Path::kBest);
   ~Warper();
   Warper(const Warper&) = delete;
   Warper& operator=(const Warper&) = delete;
@@ -63,7 +64,7 @@ class Warper {
 
  private:
   std::unique_ptr<TaskPool> pool_;
-  bool vector_;
+  Path path_;
   Stats stats_;
 };
 

@@ -25,6 +25,9 @@ std::vector<cv::Point2f> transform_points(const cv::Mat& A, const std::vector<cv
   return out;
 }
 
+// The paths that must give the scalar path's pixels (on a CPU without AVX2 both are SSE2).
+const Warper::Path kVectorPaths[] = {Warper::Path::kSse2, Warper::Path::kBest};
+
 int max_abs_diff(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask = cv::Mat()) {
   double mx = 0;
   cv::Mat d;
@@ -215,19 +218,24 @@ TEST(Warp, ThreadCountDoesNotChangeTheResult) {
 }
 
 TEST(Warp, VectorPathsGiveTheScalarPathsPixels) {
-  // Every vertex moves (as with head motion): the SSE2/AVX2 paths, the spans of triangles
-  // reaching the border whose taps lie inside included, against the scalar path.
+  // Every vertex moves (as with head motion): the SSE2 path and the CPU's best (AVX2 where
+  // it has it), the spans of triangles reaching the border whose taps lie inside included,
+  // against the scalar path.
   cv::Mat img = photo();
   auto mesh = feri::test::delaunay_mesh(img.size());
   cv::Mat fwd = cv::getRotationMatrix2D(cv::Point2f(250.3f, 310.7f), 4.0, 1.03);
   for (unsigned seed : {1u, 2u, 3u}) {
     auto dst = transform_points(fwd, feri::test::jitter(mesh, img.size(), 8.0f, seed));
-    Warper fast(2), reference(2, false);
-    cv::Mat a, b;
-    fast.warp(img, mesh.pts, dst, mesh.tris, a);
+    Warper reference(2, Warper::Path::kScalar);
+    cv::Mat b;
     reference.warp(img, mesh.pts, dst, mesh.tris, b);
-    EXPECT_GT(fast.last_stats().pixels_warped, int64_t(img.total() / 2));
-    EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0) << seed;
+    for (Warper::Path path : kVectorPaths) {
+      Warper fast(2, path);
+      cv::Mat a;
+      fast.warp(img, mesh.pts, dst, mesh.tris, a);
+      EXPECT_GT(fast.last_stats().pixels_warped, int64_t(img.total() / 2));
+      EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0) << seed << " " << int(path);
+    }
   }
 }
 
@@ -251,12 +259,16 @@ TEST(Warp, VectorPathsGiveTheScalarPathsPixelsWhereSamplesLeaveTheImage) {
     cv::Mat fwd = cv::getRotationMatrix2D(cv::Point2f(255.5f, 300.2f), angle, 0.99);
     fwd.at<double>(0, 2) += angle;
     const auto dst = transform_points(fwd, src);
-    Warper fast(1), reference(1, false);
-    cv::Mat a, b;
-    fast.warp(img, src, dst, tris, a);
+    Warper reference(1, Warper::Path::kScalar);
+    cv::Mat b;
     reference.warp(img, src, dst, tris, b);
-    EXPECT_GT(fast.last_stats().pixels_warped, int64_t(img.total() * 9 / 10));
-    EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0) << angle;
+    for (Warper::Path path : kVectorPaths) {
+      Warper fast(1, path);
+      cv::Mat a;
+      fast.warp(img, src, dst, tris, a);
+      EXPECT_GT(fast.last_stats().pixels_warped, int64_t(img.total() * 9 / 10));
+      EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0) << angle << " " << int(path);
+    }
   }
 }
 
