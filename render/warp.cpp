@@ -193,78 +193,123 @@ struct RowMap {
   int Y(int x) const { return (Y0 + round_int(ay * x)) >> (kAbBits - kInterBits); }
 };
 
-// Whether every tap of the span [x0, x1] lies where the unclamped path may read (8 bytes
-// from each tap pair: columns 0..w-3, rows 0..h-2). The map is monotone along the row, so
-// the span's two ends bound it. A triangle that reaches the image border (clamp) mostly
-// has spans well inside: those take the vector path, with the same pixels.
-bool taps_inside(const RowMap& r, int w, int h, int x0, int x1) {
-  const int ix0 = r.X(x0) >> kInterBits, ix1 = r.X(x1) >> kInterBits;
-  const int iy0 = r.Y(x0) >> kInterBits, iy1 = r.Y(x1) >> kInterBits;
-  return std::min(ix0, ix1) >= 0 && std::max(ix0, ix1) <= w - 3 && std::min(iy0, iy1) >= 0 && std::max(iy0, iy1) <= h - 2;
+// Whether every tap of pixel x lies where the unclamped path may read (8 bytes from each
+// tap pair: columns 0..w-3, rows 0..h-2).
+bool taps_inside(const RowMap& r, int w, int h, int x) {
+  const int ix = r.X(x) >> kInterBits, iy = r.Y(x) >> kInterBits;
+  return ix >= 0 && ix <= w - 3 && iy >= 0 && iy <= h - 2;
+}
+
+// The pixels of the span [x0, x1] whose taps are inside, [a, b] (empty if a > b). The map
+// is monotone along the row, so they are one run and the others lie at the span's ends: a
+// triangle reaching the image border (clamp) clamps only those, and the rest of its span
+// takes the vector path, with the same pixels.
+void inside_run(const RowMap& r, int w, int h, int x0, int x1, int& a, int& b) {
+  a = x0, b = x1;
+  while (a <= b && !taps_inside(r, w, h, a)) ++a;
+  while (b > a && !taps_inside(r, w, h, b)) --b;
 }
 
 #if FERI_WARP_AVX2
 #define FERI_AVX2 __attribute__((target("avx2")))
-// One channel of eight pixels: the taps' bytes (of the 32 bits gathered at each top-left tap
-// and at the tap right of it, in the row and the row below) paired as 16-bit values and
-// multiplied with the paired weights, rounded as the scalar path rounds.
-template <int C>
-FERI_AVX2 inline __m256i channel_avx2(__m256i g00, __m256i g01, __m256i g10, __m256i g11, __m256i wtop, __m256i wbot) {
-  const __m256i low = _mm256_set1_epi32(0xFF), high = _mm256_set1_epi32(0xFF0000);
-  const __m256i top = _mm256_or_si256(_mm256_and_si256(_mm256_srli_epi32(g00, 8 * C), low),
-                                      _mm256_and_si256(_mm256_slli_epi32(g01, 16 - 8 * C), high));
-  const __m256i bottom = _mm256_or_si256(_mm256_and_si256(_mm256_srli_epi32(g10, 8 * C), low),
-                                         _mm256_and_si256(_mm256_slli_epi32(g11, 16 - 8 * C), high));
-  const __m256i sum = _mm256_add_epi32(_mm256_madd_epi16(top, wtop), _mm256_madd_epi16(bottom, wbot));
+// Pixels k and k + 4 of eight, one per 128-bit half: each half holds the pixel's 8 bytes
+// from its top-left tap (b g r of it and of the tap right of it), then the 8 below. Plain
+// loads: on the CPUs measured a gather of the same bytes cost more than the rest of the loop.
+FERI_AVX2 inline __m256i taps_avx2(const uchar* top, const uchar* bottom, const int* off, int k) {
+  int64_t q[4];
+  std::memcpy(&q[0], top + off[k], 8);
+  std::memcpy(&q[1], bottom + off[k], 8);
+  std::memcpy(&q[2], top + off[k + 4], 8);
+  std::memcpy(&q[3], bottom + off[k + 4], 8);
+  const __m128i lo = _mm_insert_epi64(_mm_cvtsi64_si128(q[0]), q[1], 1);
+  const __m128i hi = _mm_insert_epi64(_mm_cvtsi64_si128(q[2]), q[3], 1);
+  return _mm256_inserti128_si256(_mm256_castsi128_si256(lo), hi, 1);
+}
+
+// The two pixels of taps_avx2's halves, each channel interpolated across the row first and
+// then down: (p00 (32-fx) + p01 fx) (32-fy) + (p10 (32-fx) + p11 fx) fy is the scalar
+// path's sum, term for term. wx holds (32-fx, fx) as bytes, wy (32-fy, fy) as 16-bit
+// values, for each half's pixel. Returns per half b g r and a spare channel, 32 bits each.
+FERI_AVX2 inline __m256i bilinear2_avx2(__m256i taps, __m256i wx, __m256i wy) {
+  // top b0 b1 g0 g1 r0 r1, bottom b0 b1 ..., then the spare bytes: the pairs of each sum
+  const __m256i pairs = _mm256_setr_epi8(0, 3, 8, 11, 1, 4, 9, 12, 2, 5, 10, 13, 6, 7, 14, 15,  //
+                                         0, 3, 8, 11, 1, 4, 9, 12, 2, 5, 10, 13, 6, 7, 14, 15);
+  const __m256i rows = _mm256_maddubs_epi16(_mm256_shuffle_epi8(taps, pairs), wx);  // at most 255 * 32
+  const __m256i sum = _mm256_madd_epi16(rows, wy);
   return _mm256_srai_epi32(_mm256_add_epi32(sum, _mm256_set1_epi32(1 << (2 * kInterBits - 1))), 2 * kInterBits);
 }
 
-// Eight pixels at a time of an unclamped span from x, while eight are left (the first
-// half's 16-byte store runs 4 bytes into the second half, which is stored after it).
-// Returns where it stopped; the same sums as the other paths, so the same pixels.
-FERI_AVX2 int warp_span_avx2(const RowMap& r, const uchar* base, int step, uchar* d, int x, int x1) {
+// Copies n < 24 bytes with a few overlapping moves (n is a multiple of 3).
+inline void copy_short(uchar* d, const uchar* s, size_t n) {
+  if (n >= 16) {
+    std::memcpy(d, s, 16), std::memcpy(d + n - 16, s + n - 16, 16);
+  } else if (n >= 8) {
+    std::memcpy(d, s, 8), std::memcpy(d + n - 8, s + n - 8, 8);
+  } else if (n >= 4) {
+    std::memcpy(d, s, 4), std::memcpy(d + n - 4, s + n - 4, 4);
+  } else {
+    std::memcpy(d, s, 2), d[n - 1] = s[n - 1];
+  }
+}
+
+// An unclamped span from x to x1, eight pixels at a time; the lanes past x1 of the last
+// eight repeat x1's pixel (whose taps are inside) and are not stored. The same sums as the
+// other paths, so the same pixels.
+FERI_AVX2 void warp_span_avx2(const RowMap& r, const uchar* base, int step, uchar* d, int x, int x1) {
   const __m256d vax = _mm256_set1_pd(r.ax), vay = _mm256_set1_pd(r.ay), eight = _mm256_set1_pd(8.0);
+  const __m256d last = _mm256_set1_pd(double(x1));
   const __m256i vX0 = _mm256_set1_epi32(r.X0), vY0 = _mm256_set1_epi32(r.Y0);
   const __m256i frac = _mm256_set1_epi32(kInterSize - 1), one = _mm256_set1_epi32(kInterSize);
   const __m256i vstep = _mm256_set1_epi32(step), pixel = _mm256_set1_epi32(3);  // bytes per pixel
   const __m256i pack = _mm256_setr_epi8(0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1,  //
                                         0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1);
-  const int* b = reinterpret_cast<const int*>(base);
+  alignas(32) int off[8];
   __m256d vx0 = _mm256_setr_pd(x, x + 1, x + 2, x + 3), vx1 = _mm256_setr_pd(x + 4, x + 5, x + 6, x + 7);
-  for (; x + 7 <= x1; x += 8, d += 24) {
+  for (; x <= x1; x += 8, d += 24) {
+    const __m256d xa = _mm256_min_pd(vx0, last), xb = _mm256_min_pd(vx1, last);
+    vx0 = _mm256_add_pd(vx0, eight), vx1 = _mm256_add_pd(vx1, eight);
     const __m256i X = _mm256_srai_epi32(
-        _mm256_add_epi32(_mm256_setr_m128i(_mm256_cvtpd_epi32(_mm256_mul_pd(vax, vx0)), _mm256_cvtpd_epi32(_mm256_mul_pd(vax, vx1))), vX0),
+        _mm256_add_epi32(_mm256_setr_m128i(_mm256_cvtpd_epi32(_mm256_mul_pd(vax, xa)), _mm256_cvtpd_epi32(_mm256_mul_pd(vax, xb))), vX0),
         kAbBits - kInterBits);
     const __m256i Y = _mm256_srai_epi32(
-        _mm256_add_epi32(_mm256_setr_m128i(_mm256_cvtpd_epi32(_mm256_mul_pd(vay, vx0)), _mm256_cvtpd_epi32(_mm256_mul_pd(vay, vx1))), vY0),
+        _mm256_add_epi32(_mm256_setr_m128i(_mm256_cvtpd_epi32(_mm256_mul_pd(vay, xa)), _mm256_cvtpd_epi32(_mm256_mul_pd(vay, xb))), vY0),
         kAbBits - kInterBits);
-    vx0 = _mm256_add_pd(vx0, eight), vx1 = _mm256_add_pd(vx1, eight);
     const __m256i fx = _mm256_and_si256(X, frac), fy = _mm256_and_si256(Y, frac);
-    const __m256i off = _mm256_add_epi32(_mm256_mullo_epi32(_mm256_srai_epi32(Y, kInterBits), vstep),
-                                         _mm256_mullo_epi32(_mm256_srai_epi32(X, kInterBits), pixel));
-    const __m256i below = _mm256_add_epi32(off, vstep);
-    const __m256i g00 = _mm256_i32gather_epi32(b, off, 1), g01 = _mm256_i32gather_epi32(b, _mm256_add_epi32(off, pixel), 1);
-    const __m256i g10 = _mm256_i32gather_epi32(b, below, 1), g11 = _mm256_i32gather_epi32(b, _mm256_add_epi32(below, pixel), 1);
-    const __m256i wx = _mm256_or_si256(_mm256_sub_epi32(one, fx), _mm256_slli_epi32(fx, 16));  // (32 - fx, fx)
-    const __m256i wtop = _mm256_mullo_epi32(wx, _mm256_sub_epi32(one, fy)), wbot = _mm256_mullo_epi32(wx, fy);
-    __m256i bgr = channel_avx2<0>(g00, g01, g10, g11, wtop, wbot);
-    bgr = _mm256_or_si256(bgr, _mm256_slli_epi32(channel_avx2<1>(g00, g01, g10, g11, wtop, wbot), 8));
-    bgr = _mm256_or_si256(bgr, _mm256_slli_epi32(channel_avx2<2>(g00, g01, g10, g11, wtop, wbot), 16));
-    bgr = _mm256_shuffle_epi8(bgr, pack);  // per half: 4 pixels of 3 bytes, then 4 spare bytes
-    _mm_storeu_si128(reinterpret_cast<__m128i*>(d), _mm256_castsi256_si128(bgr));
-    const __m128i second = _mm256_extracti128_si256(bgr, 1);
-    _mm_storel_epi64(reinterpret_cast<__m128i*>(d + 12), second);
-    const uint32_t last = uint32_t(_mm_cvtsi128_si32(_mm_srli_si128(second, 8)));
-    std::memcpy(d + 20, &last, 4);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(off),
+                       _mm256_add_epi32(_mm256_mullo_epi32(_mm256_srai_epi32(Y, kInterBits), vstep),
+                                        _mm256_mullo_epi32(_mm256_srai_epi32(X, kInterBits), pixel)));
+    // Read back from memory: cheaper than extracting each lane.
+    __asm__("" : "+m"(off));
+    __m256i wx = _mm256_or_si256(_mm256_sub_epi32(one, fx), _mm256_slli_epi32(fx, 8));  // bytes 32 - fx, fx
+    wx = _mm256_or_si256(wx, _mm256_slli_epi32(wx, 16));
+    const __m256i wy = _mm256_or_si256(_mm256_sub_epi32(one, fy), _mm256_slli_epi32(fy, 16));  // 32 - fy, fy
+    const uchar* below = base + step;
+#define FERI_PIXELS(k, imm) bilinear2_avx2(taps_avx2(base, below, off, k), _mm256_shuffle_epi32(wx, imm), _mm256_shuffle_epi32(wy, imm))
+    const __m256i p01 = _mm256_packs_epi32(FERI_PIXELS(0, 0x00), FERI_PIXELS(1, 0x55));  // pixels 0 1 | 4 5
+    const __m256i p23 = _mm256_packs_epi32(FERI_PIXELS(2, 0xAA), FERI_PIXELS(3, 0xFF));  // pixels 2 3 | 6 7
+#undef FERI_PIXELS
+    // 4 pixels of 4 bytes per half -> 4 pixels of 3 bytes, then 4 spare bytes
+    const __m256i bgr = _mm256_shuffle_epi8(_mm256_packus_epi16(p01, p23), pack);
+    if (x + 7 <= x1) {  // the first half's 16-byte store runs 4 bytes into the second half, stored after it
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(d), _mm256_castsi256_si128(bgr));
+      const __m128i second = _mm256_extracti128_si256(bgr, 1);
+      _mm_storel_epi64(reinterpret_cast<__m128i*>(d + 12), second);
+      const uint32_t last4 = uint32_t(_mm_cvtsi128_si32(_mm_srli_si128(second, 8)));
+      std::memcpy(d + 20, &last4, 4);
+    } else {
+      alignas(32) uchar out[32];
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(out), _mm256_castsi256_si128(bgr));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(out + 12), _mm256_extracti128_si256(bgr, 1));
+      copy_short(d, out, size_t(3 * (x1 - x + 1)));
+    }
   }
-  return x;
 }
 
 const bool kHasAvx2 = __builtin_cpu_supports("avx2");
 #endif
 
 template <bool Clamp>
-void warp_span(const RowMap& r, const cv::Mat& src, uchar* drow, int x0, int x1) {
+void warp_span(const RowMap& r, const cv::Mat& src, uchar* drow, int x0, int x1, [[maybe_unused]] bool avx2 = false) {
   const int w = src.cols, h = src.rows;
   const size_t step = src.step[0];
   const uchar* base = src.data;
@@ -275,9 +320,9 @@ void warp_span(const RowMap& r, const cv::Mat& src, uchar* drow, int x0, int x1)
 #if FERI_WARP_SSE2
   if constexpr (!Clamp) {
 #if FERI_WARP_AVX2
-    if (kHasAvx2 && x1 - x >= 7) {
-      x = warp_span_avx2(r, base, int(step), d, x, x1);
-      d = drow + 3 * x;
+    if (avx2) {
+      warp_span_avx2(r, base, int(step), d, x, x1);
+      return;
     }
 #endif
     // Two pixels at a time: both coordinates of both pixels rounded in one instruction
@@ -335,7 +380,7 @@ void warp_span(const RowMap& r, const cv::Mat& src, uchar* drow, int x0, int x1)
 }  // namespace
 
 
-Warper::Warper(int threads, bool vector) : vector_(vector) {
+Warper::Warper(int threads, Path path) : path_(path) {
   pool_ = std::make_unique<TaskPool>(threads);
 }
 Warper::~Warper() = default;
@@ -376,6 +421,11 @@ void Warper::warp(const cv::Mat& src, std::span<const cv::Point2f> src_pts, std:
   const int nthreads = threads();
   const int bands = std::min(h, nthreads == 1 ? 1 : nthreads * 6);
   std::atomic<int64_t> pixels{0};
+#if FERI_WARP_AVX2
+  const bool avx2 = path_ == Path::kBest && kHasAvx2;
+#else
+  const bool avx2 = false;
+#endif
   std::function<void(int)> job = [&](int b) {
     const int r0 = int(int64_t(h) * b / bands), r1 = int(int64_t(h) * (b + 1) / bands);  // [r0, r1)
     const size_t row_bytes = size_t(w) * 3;
@@ -393,10 +443,18 @@ void Warper::warp(const cv::Mat& src, std::span<const cv::Point2f> src_pts, std:
         if (x0 > x1) continue;
         count += x1 - x0 + 1;
         const RowMap r(t, y);
-        if (!vector_ || (t.clamp && !taps_inside(r, w, h, x0, x1)))
-          warp_span<true>(r, src, dst.ptr(y), x0, x1);
-        else
-          warp_span<false>(r, src, dst.ptr(y), x0, x1);
+        uchar* row = dst.ptr(y);
+        if (path_ == Path::kScalar) {
+          warp_span<true>(r, src, row, x0, x1);
+        } else if (!t.clamp) {
+          warp_span<false>(r, src, row, x0, x1, avx2);
+        } else {
+          int a, b;
+          inside_run(r, w, h, x0, x1, a, b);
+          if (x0 < a) warp_span<true>(r, src, row, x0, a - 1);
+          if (a <= b) warp_span<false>(r, src, row, a, b, avx2);
+          if (std::max(a, b + 1) <= x1) warp_span<true>(r, src, row, std::max(a, b + 1), x1);
+        }
       }
     }
     pixels.fetch_add(count, std::memory_order_relaxed);

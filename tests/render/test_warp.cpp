@@ -25,6 +25,9 @@ std::vector<cv::Point2f> transform_points(const cv::Mat& A, const std::vector<cv
   return out;
 }
 
+// The paths that must give the scalar path's pixels (on a CPU without AVX2 both are SSE2).
+const Warper::Path kVectorPaths[] = {Warper::Path::kSse2, Warper::Path::kBest};
+
 int max_abs_diff(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask = cv::Mat()) {
   double mx = 0;
   cv::Mat d;
@@ -215,19 +218,57 @@ TEST(Warp, ThreadCountDoesNotChangeTheResult) {
 }
 
 TEST(Warp, VectorPathsGiveTheScalarPathsPixels) {
-  // Every vertex moves (as with head motion): the SSE2/AVX2 paths, the spans of triangles
-  // reaching the border whose taps lie inside included, against the scalar path.
+  // Every vertex moves (as with head motion): the SSE2 path and the CPU's best (AVX2 where
+  // it has it), the spans of triangles reaching the border whose taps lie inside included,
+  // against the scalar path.
   cv::Mat img = photo();
   auto mesh = feri::test::delaunay_mesh(img.size());
   cv::Mat fwd = cv::getRotationMatrix2D(cv::Point2f(250.3f, 310.7f), 4.0, 1.03);
   for (unsigned seed : {1u, 2u, 3u}) {
     auto dst = transform_points(fwd, feri::test::jitter(mesh, img.size(), 8.0f, seed));
-    Warper fast(2), reference(2, false);
-    cv::Mat a, b;
-    fast.warp(img, mesh.pts, dst, mesh.tris, a);
+    Warper reference(2, Warper::Path::kScalar);
+    cv::Mat b;
     reference.warp(img, mesh.pts, dst, mesh.tris, b);
-    EXPECT_GT(fast.last_stats().pixels_warped, int64_t(img.total() / 2));
-    EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0) << seed;
+    for (Warper::Path path : kVectorPaths) {
+      Warper fast(2, path);
+      cv::Mat a;
+      fast.warp(img, mesh.pts, dst, mesh.tris, a);
+      EXPECT_GT(fast.last_stats().pixels_warped, int64_t(img.total() / 2));
+      EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0) << seed << " " << int(path);
+    }
+  }
+}
+
+TEST(Warp, VectorPathsGiveTheScalarPathsPixelsWhereSamplesLeaveTheImage) {
+  // A grid whose source reaches past every side of the image, turned and shifted: spans of
+  // every length whose first or last pixels sample outside (clamped) and the rest inside.
+  cv::Mat img = photo();
+  std::vector<cv::Point2f> src;
+  std::vector<Tri> tris;
+  const int cols = 15, rows = 17;
+  for (int j = 0; j < rows; ++j)
+    for (int i = 0; i < cols; ++i)
+      src.emplace_back(-9.7f + float(i) * float(img.cols + 19) / (cols - 1), -8.3f + float(j) * float(img.rows + 17) / (rows - 1));
+  for (int j = 0; j + 1 < rows; ++j)
+    for (int i = 0; i + 1 < cols; ++i) {
+      const int v = j * cols + i;
+      tris.push_back({v, v + 1, v + cols});
+      tris.push_back({v + 1, v + cols + 1, v + cols});
+    }
+  for (double angle : {-2.5, 1.5, 4.0}) {
+    cv::Mat fwd = cv::getRotationMatrix2D(cv::Point2f(255.5f, 300.2f), angle, 0.99);
+    fwd.at<double>(0, 2) += angle;
+    const auto dst = transform_points(fwd, src);
+    Warper reference(1, Warper::Path::kScalar);
+    cv::Mat b;
+    reference.warp(img, src, dst, tris, b);
+    for (Warper::Path path : kVectorPaths) {
+      Warper fast(1, path);
+      cv::Mat a;
+      fast.warp(img, src, dst, tris, a);
+      EXPECT_GT(fast.last_stats().pixels_warped, int64_t(img.total() * 9 / 10));
+      EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0) << angle << " " << int(path);
+    }
   }
 }
 
