@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "feri/track/track_faps.h"
@@ -12,6 +13,7 @@
 #include "tools/atomic_output.h"
 #include "tools/commands.h"
 #include "tools/fap_input.h"
+#include "tools/input_file.h"
 #include "tools/progress.h"
 
 namespace feri::tools {
@@ -41,8 +43,10 @@ int run_track(const TrackArgs& a) {
   TrackFapsOptions opt;
   opt.neutral = neutral_frame(a.neutral);
   if (a.video != "-" && !std::filesystem::exists(a.video)) throw Failure(a.video + ": no such file");
-  if (a.video == "-" && !a.debug.empty())
-    throw Failure("--debug needs the video as a file: standard input can be read only once", 2);
+  // The overlay reads the video a second time: standard input is then copied once.
+  std::optional<InputFile> spool;
+  if (a.video == "-" && !a.debug.empty()) spool.emplace(a.video);
+  const std::string video = spool ? spool->path() : a.video;
 
   // Everything that can be refused is checked before tracking starts.
   AtomicOutput fap_out(a.output);
@@ -52,7 +56,7 @@ int run_track(const TrackArgs& a) {
   if (!a.debug.empty() && !render::video_kind(a.debug).sequence) debug_out = std::make_unique<AtomicOutput>(a.debug);
 
   render::LandmarkDetector detector;
-  opt.name = a.name;
+  opt.name = !a.name.empty() || a.video != "-" ? a.name : "stdin";
   opt.curves = a.curves;
   opt.curves_file = curves_out ? curves_out->file() : nullptr;
   opt.overlay = a.debug;
@@ -70,10 +74,15 @@ int run_track(const TrackArgs& a) {
   TrackedFaps r;
   try {
     fap::Sink faps = fap_writer(a.output, fap_out.file());
-    r = track_faps(a.video, detector, faps, opt);
-  } catch (...) {
+    r = track_faps(video, detector, faps, opt);
+  } catch (const Failure& e) {
     bar.end();
-    throw;
+    if (!spool) throw;
+    throw Failure(spool->user_message(e.what()), e.code);
+  } catch (const std::exception& e) {
+    bar.end();
+    if (!spool) throw;
+    throw Failure(spool->user_message(e.what()));
   }
   bar.end();
   fap_out.commit();
@@ -108,7 +117,7 @@ Action setup_track(CLI::App& app) {
                  "deviation of mouth width, brow height, eye opening and head pose from their medians")
       ->default_str("auto");
   app.add_option("--curves", a->curves, "Write the dense edge curves (and landmarks, pose) per frame as JSON");
-  app.add_option("--debug", a->debug, "Write the video with landmarks and curves drawn (.mp4, .mkv, ...)");
+  app.add_option("--debug", a->debug, "Write the video with landmarks and curves drawn (.mp4, .mkv, ...; with '-' as the video, standard input is copied once to be read twice)");
   app.add_option("--max-frames", a->max_frames, "Track only the first N frames");
   app.add_option("--landmark-interval", a->landmark_interval,
                  "Run dlib's shape predictor every N frames, Lucas-Kanade flow in between (default 1)");
@@ -121,7 +130,7 @@ Action setup_track(CLI::App& app) {
                  "Elsewhere the flow leads: dlib corrects only what the two disagree by beyond this, in inter-ocular "
                  "distances (default " + std::to_string(TrackOptions{}.dlib_tolerance).substr(0, 4) + "; smaller follows dlib more closely)")
       ->check(CLI::Range(0.0, 1.0));
-  app.add_option("--name", a->name, "Name in the FAP header (default: the video's file name)");
+  app.add_option("--name", a->name, "Name in the FAP header (default: the video's file name; stdin for standard input)");
   app.add_flag("--no-smooth", a->no_smooth, "Do not smooth the landmarks (one-euro filter)");
   app.add_flag("--progress", a->progress, "Show the progress bar even when standard error is not a terminal");
   app.add_flag("-q,--quiet", a->quiet, "No progress bar and no summary");

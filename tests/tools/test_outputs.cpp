@@ -127,6 +127,26 @@ TEST(Outputs, TrackReadsVideoFromStandardInput) {
   std::string version, name, rate;
   int declared = -1;
   in >> version >> name >> rate >> declared;
+  EXPECT_EQ(name, "stdin");
   EXPECT_EQ(rate, "25");
   EXPECT_EQ(declared, 10);
+
+  // With --debug the video is read twice: standard input is copied once, and the result is
+  // the file's.
+  const fs::path video = s.dir / "ten.mkv", piped = s.dir / "piped.fap", named = s.dir / "named.fap";
+  ASSERT_TRUE(ok(sh(std::string(FERI_BIN) + " render -q " + q(fap) + " -o " + q(video))));
+  const std::string track = std::string(FERI_BIN) + " track -q --name ten ";
+  ASSERT_TRUE(ok(sh(track + "- -o " + q(piped) + " --debug " + q(s.dir / "piped.mkv") + " < " + q(video))));
+  ASSERT_TRUE(ok(sh(track + q(video) + " -o " + q(named) + " --debug " + q(s.dir / "named.mkv"))));
+  const auto bytes = [](const fs::path& p) {
+    std::ifstream f(p, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(f), {});
+  };
+  EXPECT_EQ(bytes(piped), bytes(named));
+  EXPECT_EQ(bytes(s.dir / "piped.mkv"), bytes(s.dir / "named.mkv"));
+  const Result junk = sh("echo junk | " + track + "- -o " + q(s.dir / "junk.fap") + " --debug " + q(s.dir / "junk.mkv"));
+  EXPECT_FALSE(ok(junk));
+  EXPECT_EQ(junk.out.rfind("feri: error: -: ", 0), 0u) << junk.out;
+  EXPECT_FALSE(fs::exists(s.dir / "junk.fap"));
+  EXPECT_FALSE(fs::exists(s.dir / "junk.mkv"));
 }
