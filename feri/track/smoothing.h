@@ -1,16 +1,16 @@
 // The whole video's landmarks smoothed without lag (track_video's last step).
 #pragma once
 
-#include "feri/track/one_euro.h"
 #include "feri/track/track.h"
 
 namespace feri {
 
-// A whole video's landmarks smoothed without lag: the tracker's causal one-euro output
-// averaged with the same filter run backwards over the unsmoothed landmarks, per run of
-// frames between detections (where the tracker restarts its filters). The causal filter
-// alone lags a few frames on a lip or lid moving slowly, which the lip FAPs (the lip's
-// motion less the jaw's, each lagging on its own rhythm) read as error.
-void smooth_without_lag(Track& track, const OneEuroParams& params);
+// A whole video's landmarks smoothed without lag: each landmark's unsmoothed positions
+// through a second-order Butterworth low-pass at cutoff_hz, forwards and then backwards,
+// per run of frames between detections (where the tracker restarts). Flat up to near the
+// cutoff, so the jaw, the lips and the lids at the rate of speech (2-4 Hz) keep their size,
+// while the jitter above it is cut; a first-order filter's forward and backward average
+// (a one-euro filter's, too) falls off from a third of its cutoff and halved them.
+void smooth_without_lag(Track& track, double cutoff_hz);
 
 }  // namespace feri

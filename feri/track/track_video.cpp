@@ -84,7 +84,7 @@ Track track_video(const std::string& path, const render::LandmarkDetector& detec
   if (track.frames.empty()) throw TrackError(path + ": the video has no frames");
   if (track.lost == int64_t(track.frames.size()))
     throw TrackError(path + ": no face found in any of the " + std::to_string(track.frames.size()) + " frames");
-  if (options.smooth) smooth_without_lag(track, options.smoothing);
+  if (options.smooth) smooth_without_lag(track, options.video_cutoff_hz);
   track.detections = tracker.detections();
   track.predictions = tracker.predictions();
   track.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

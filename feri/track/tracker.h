@@ -30,11 +30,14 @@ struct TrackOptions {
   // by frame (1), only faster.
   int batch = 2;
   double verify_seconds = 1;  // verify the tracked face with a local detection this often (0: never)
-  // One-euro filter on the landmarks: causal in Tracker::step; track_video then also runs
-  // it backwards over the whole video and averages the two, so the result does not lag.
+  // One-euro filter on the landmarks, causal in Tracker::step (what on_frame sees);
+  // track_video then smooths the whole video without lag instead (smooth_without_lag).
   bool smooth = true;
   // In inter-ocular distances per second (the landmarks are filtered in IOD units).
   OneEuroParams smoothing{2.0, 1.5, 1.0};
+  // The cutoff of the whole video's smoothing: above the rate of speech's motion (syllables
+  // at 3-6 a second move the jaw and lips at up to about 4 Hz), below the frame rate's half.
+  double video_cutoff_hz = 6.0;
   double curve_correction = 0.5;  // drift correction: weight of the landmark curve over the flow point
   // Fusion of each landmark's flow with dlib's landmark. The flow is sub-pixel while the
   // texture holds, dlib is off by several pixels in ways that follow the expression and the
