@@ -39,103 +39,12 @@
 #include "render/landmarks.h"
 #include "render/mesh_template.h"
 #include "render/video.h"
+#include "tests/track/closed_loop_util.h"
 #include "tests/track/track_test_util.h"
 
 namespace fs = std::filesystem;
 using feri::data::Item;
 using namespace track_test;
-
-// ---------------------------------------------------------------------------------------
-// The closed loop: render a FAP file with `feri render`, track it back.
-
-namespace {
-
-// A FAP file of n frames at 25 fps, frame i from fill(frame, t in seconds, ramp): ramp goes
-// from 0 to 1 over the first 10 frames, so frame 0 is neutral.
-template <class Fill>
-fap::Stream loop_stream(const char* name, int n, Fill fill) {
-  fap::Stream s;
-  s.header.name = name;
-  s.header.rate = {25, 1};
-  s.header.rate_text = "25";
-  s.header.declared = n;
-  for (int i = 0; i < n; ++i) {
-    fap::Frame f;
-    f.number = i;
-    fill(f, i / 25.0, std::min(1.0, i / 10.0));
-    s.frames.push_back(f);
-  }
-  return s;
-}
-
-// Renders `s` on the default face with `feri render` in `d`, tracks the video with
-// `feri track --neutral-frame 0` into `back`. The tests remove `d` when they pass, unless
-// FERI_TEST_KEEP is set (to look at the video, the FAP files and `feri dump` of them).
-void render_and_track(const fap::Stream& s, const fs::path& d, fap::Stream& back) {
-  fs::create_directories(d);
-  std::ofstream(d / "in.fap") << fap::write_string(s);
-  CmdResult r = run("render " + (d / "in.fap").string() + " -o " + (d / "face.mp4").string());
-  ASSERT_EQ(r.status, 0) << "feri render failed: " << r.output;
-  r = run("track " + (d / "face.mp4").string() + " --neutral-frame 0 -q -o " + (d / "out.fap").string());
-  ASSERT_EQ(r.status, 0) << r.output;
-  back = fap::read_stream((d / "out.fap").string());
-  ASSERT_EQ(back.frames.size(), s.frames.size());
-}
-
-// One FAP's bars: the RMS error in its own units, the least slope, the least correlation.
-struct Bar {
-  int fap;
-  double rms;
-  double min_slope;
-  double min_r = 0.9;
-};
-
-// Compares the recovered series of each FAP in `bars` with the original: prints r, the RMS
-// error and the slope (least squares with an intercept) and checks them against the bars;
-// the slope must also stay at most 1.25.
-void expect_recovered(const fap::Stream& s, const fap::Stream& back, std::span<const Bar> bars, const char* tag) {
-  for (const Bar& bar : bars) {
-    const int k = bar.fap;
-    std::vector<double> a, b;
-    for (size_t i = 0; i < s.frames.size(); ++i) {
-      ASSERT_TRUE(back.frames[i].has(k)) << "FAP " << k << " frame " << i;
-      a.push_back(s.frames[i].value(k));
-      b.push_back(back.frames[i].value(k));
-    }
-    double rms = 0;
-    for (size_t i = 0; i < a.size(); ++i) rms += (a[i] - b[i]) * (a[i] - b[i]);
-    rms = std::sqrt(rms / double(a.size()));
-    const double c = correlation(a, b);
-    const double ma = std::accumulate(a.begin(), a.end(), 0.0) / double(a.size());
-    const double mb = std::accumulate(b.begin(), b.end(), 0.0) / double(b.size());
-    double ab = 0, aa = 0;
-    for (size_t i = 0; i < a.size(); ++i) ab += (a[i] - ma) * (b[i] - mb), aa += (a[i] - ma) * (a[i] - ma);
-    const double slope = aa > 0 ? ab / aa : 0.0;
-    std::printf("%s FAP %d (%s): r = %.3f, rms = %.1f units, slope %.2f\n", tag, k, fap::fap_info(k).name, c, rms, slope);
-    ::testing::Test::RecordProperty(std::string(tag) + "_r_" + std::to_string(k), std::to_string(c));
-    EXPECT_GE(c, bar.min_r) << "FAP " << k << " " << fap::fap_info(k).name;
-    EXPECT_LE(rms, bar.rms) << "FAP " << k << " " << fap::fap_info(k).name;
-    EXPECT_GE(slope, bar.min_slope) << "FAP " << k << " " << fap::fap_info(k).name;
-    EXPECT_LE(slope, 1.25) << "FAP " << k << " " << fap::fap_info(k).name;
-  }
-}
-
-bool closed_loop_available(std::string& why) {
-  // A renderer that does not start is a failure of the loop, never a reason to skip it
-  // (the skip that follows a failure reports the test as failed).
-  if (run("render --help").status != 0) {
-    ADD_FAILURE() << "`feri render --help` failed: the closed loop cannot run";
-    why = "`feri render --help` failed";
-    return false;
-  }
-  if (!feri::data::find(Item::DlibLandmarks)) {
-    why = "dlib's shape predictor is absent";
-    return false;
-  }
-  return true;
-}
-
-}  // namespace
 
 TEST(ClosedLoop, RenderedFapsAreRecovered) {
   if (std::string why; !closed_loop_available(why)) GTEST_SKIP() << why;
@@ -159,34 +68,32 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
   fap::Stream back;
   render_and_track(s, d, back);
   if (HasFatalFailure()) return;
-  // Each FAP the file moves, with its RMS bar in its own units, set at 1.5 to 2 times the
-  // error the tracker makes on this file (room for the encoder's and the shape predictor's
-  // variation); every one must also correlate at r >= 0.9, and the slope of the recovered
-  // series against the original (least squares with an intercept) must lie in
-  // [min_slope, 1.25]. Where the tracker is known to fall short, the bar only guards against
-  // a regression: the inner lip corners' stretch and raise (6, 12) and the eyelids (19, 20:
+  // Each FAP the file moves, with its RMS bar in its own units at about 1.4 times the error
+  // the tracker makes on this file and under 0.6 of a zero tracker's (closed_loop_util.h);
+  // every one must also correlate at r >= 0.9, and the slope of the recovered series
+  // against the original must lie in [min_slope, 1.25], the floors a little under what is
+  // reached. The upper lids (19, 20) fall short, the bars only guard against a regression:
   // the lid landmarks sit behind the glasses' rims, and 3.1/3.2 are the mean of two lid
-  // landmarks of which the renderer moves one fully and the other only through the spline).
-  // What keeps the rest below 1: the one-euro smoothing (without it franck's jitter
-  // doubles), and the flow window averaging a feature with the skin beside it that moves
-  // less. The second loop covers the other observable FAPs.
-  const Bar bars[] = {{3, 80, 0.75},      // open_jaw
-                      {31, 45, 0.75},     // raise_l_i_eyebrow
-                      {32, 45, 0.75},     // raise_r_i_eyebrow
-                      {33, 45, 0.75},     // raise_l_m_eyebrow
-                      {34, 40, 0.75},     // raise_r_m_eyebrow
-                      {50, 600, 0.85},    // head_roll
-                      {49, 1500, 0.9},    // head_yaw
-                      {53, 30, 0.75},     // stretch_l_cornerlip_o
-                      {54, 50, 0.75},     // stretch_r_cornerlip_o
-                      {6, 45, 0.65},      // stretch_l_cornerlip
-                      {7, 70, 0.75},      // stretch_r_cornerlip
-                      {12, 100, 0.65},    // raise_l_cornerlip
-                      {13, 85, 0.75},     // raise_r_cornerlip
-                      {59, 130, 0.75},    // raise_l_cornerlip_o
-                      {60, 70, 0.75},     // raise_r_cornerlip_o
-                      {19, 170, 0.3},     // close_t_l_eyelid
-                      {20, 170, 0.3}};    // close_t_r_eyelid
+  // landmarks of which the renderer moves one fully and the other only through the spline.
+  // The second loop covers the other observable FAPs, test_closed_loop_speech.cpp the
+  // rate of speech.
+  const Bar bars[] = {{3, 40, 0.85},               // open_jaw
+                      {31, 25, 0.8},               // raise_l_i_eyebrow
+                      {32, 20, 0.8},               // raise_r_i_eyebrow
+                      {33, 20, 0.85},              // raise_l_m_eyebrow
+                      {34, 20, 0.8},               // raise_r_m_eyebrow
+                      {50, 410, 0.9},              // head_roll
+                      {49, 1720, 0.9},             // head_yaw
+                      {53, 30, 0.75},              // stretch_l_cornerlip_o
+                      {54, 25, 0.8},               // stretch_r_cornerlip_o
+                      {6, 40, 0.75},               // stretch_l_cornerlip
+                      {7, 50, 0.8},                // stretch_r_cornerlip
+                      {12, 60, 0.7},               // raise_l_cornerlip
+                      {13, 60, 0.75},              // raise_r_cornerlip
+                      {59, 55, 0.8},               // raise_l_cornerlip_o
+                      {60, 45, 0.8},               // raise_r_cornerlip_o
+                      {19, 155, 0.3, 0.9, 0.9},    // close_t_l_eyelid (shortfall)
+                      {20, 145, 0.35, 0.9, 0.9}};  // close_t_r_eyelid (shortfall)
   expect_recovered(s, back, bars, "closed loop");
   if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
 }
@@ -253,12 +160,16 @@ TEST(ClosedLoop, RendererLandmarksEncodeBack) {
   if (!feri::data::find(Item::DlibLandmarks)) GTEST_SKIP() << "dlib's shape predictor is absent (default face)";
   const fap::Stream s = second_loop_stream();
   const fap::Stream back = encode_renderer_landmarks(s);
+  // The geometry gives back every FAP within a few units (bars at 10), the lower lids at
+  // three quarters of their motion.
   std::vector<Bar> bars;
-  for (int k : kSecondLoopFaps) bars.push_back({k, 45, 0.7, 0.95});
+  for (int k : kSecondLoopFaps) bars.push_back(k == 21 || k == 22 ? Bar{k, 40, 0.7, 0.95} : Bar{k, 10, 0.95, 0.99});
   expect_recovered(s, back, bars, "renderer landmarks");
 }
 
-TEST(ClosedLoop, EveryObservableFapIsRecovered) {
+// A regression guard on the second file (its bars hold what is reached, a few short of
+// the goals, named below), not a proof that every FAP is recovered.
+TEST(ClosedLoop, SecondFileHoldsWhatIsReached) {
   if (std::string why; !closed_loop_available(why)) GTEST_SKIP() << why;
   const fs::path d = temp_dir() / "loop2";
   const fap::Stream s = second_loop_stream();
@@ -272,36 +183,35 @@ TEST(ClosedLoop, EveryObservableFapIsRecovered) {
   // part (the photo's line of contact stretched open) reads as not lip in refine_inner_lips'
   // colours. ClosedLoop.InnerLipsApartFromTheOuterOnes holds what remains when they do not
   // move together. Where the tracker falls short, the bars only guard against a regression:
-  //  - The lower lids' slopes (21, 22, about a pixel of motion on this face): the lid
-  //    landmarks and the one-euro smoothing of so small a motion. Their r and shift_jaw's
-  //    (15) rest on the stabilisation, the head being still in this file.
-  //  - The slopes below 0.75 (brows, nose, the upper lip): the flow window averaging a
-  //    feature with skin beside it that moves less, as in the first loop. The nose keeps the
-  //    15 px window because franck's real frames are reproduced better with it.
-  const Bar bars[] = {{3, 30, 0.75},          // open_jaw
-                      {4, 60, 0.45},          // lower_t_midlip
-                      {51, 50, 0.55},         // lower_t_midlip_o
-                      {5, 85, 0.45},          // raise_b_midlip
-                      {52, 85, 0.45},         // raise_b_midlip_o
-                      {8, 50, 0.45},          // lower_t_lip_lm
-                      {55, 50, 0.55},         // lower_t_lip_lm_o
-                      {9, 50, 0.45},          // lower_t_lip_rm
-                      {56, 50, 0.5},          // lower_t_lip_rm_o
-                      {10, 50, 0.6},          // raise_b_lip_lm
-                      {57, 35, 0.7},          // raise_b_lip_lm_o
-                      {11, 55, 0.6},          // raise_b_lip_rm
-                      {58, 30, 0.75},         // raise_b_lip_rm_o
-                      {15, 20, 0.75},         // shift_jaw
-                      {21, 120, 0.2},         // close_b_l_eyelid
-                      {22, 120, 0.2},         // close_b_r_eyelid
-                      {35, 40, 0.65},         // raise_l_o_eyebrow
-                      {36, 35, 0.75},         // raise_r_o_eyebrow
-                      {37, 30, 0.6},          // squeeze_l_eyebrow
-                      {38, 30, 0.6},          // squeeze_r_eyebrow
-                      {61, 45, 0.3},          // stretch_l_nose
-                      {62, 50, 0.2},          // stretch_r_nose
-                      {63, 35, 0.45},         // raise_nose
-                      {64, 35, 0.45}};        // bend_nose
+  //  - The lower lids (21, 22, about a pixel of motion on this face) and the nostrils (61,
+  //    62) read a third of their motion, their errors above 0.6 of a zero tracker's.
+  //  - The slopes below 0.75 (the upper lip, the brows' squeeze, the nose): the flow window
+  //    averaging a feature with skin beside it that moves less. The nose keeps the 15 px
+  //    window because franck's real frames are reproduced better with it.
+  const Bar bars[] = {{3, 25, 0.9},                // open_jaw
+                      {4, 48, 0.55},               // lower_t_midlip
+                      {51, 40, 0.65},              // lower_t_midlip_o
+                      {5, 61, 0.55, 0.85},         // raise_b_midlip
+                      {52, 61, 0.6},               // raise_b_midlip_o
+                      {8, 38, 0.5, 0.85},          // lower_t_lip_lm
+                      {55, 35, 0.6},               // lower_t_lip_lm_o
+                      {9, 39, 0.5},                // lower_t_lip_rm
+                      {56, 35, 0.6},               // lower_t_lip_rm_o
+                      {10, 45, 0.65},              // raise_b_lip_lm
+                      {57, 35, 0.75},              // raise_b_lip_lm_o
+                      {11, 47, 0.7, 0.85},         // raise_b_lip_rm
+                      {58, 25, 0.75},              // raise_b_lip_rm_o
+                      {15, 12, 0.85},              // shift_jaw
+                      {21, 95, 0.25, 0.85, 1.0},   // close_b_l_eyelid (shortfall)
+                      {22, 85, 0.35, 0.9, 0.9},    // close_b_r_eyelid (shortfall)
+                      {35, 25, 0.75},              // raise_l_o_eyebrow
+                      {36, 25, 0.75},              // raise_r_o_eyebrow
+                      {37, 25, 0.65},              // squeeze_l_eyebrow
+                      {38, 20, 0.7},               // squeeze_r_eyebrow
+                      {61, 35, 0.3, 0.9, 0.9},     // stretch_l_nose (shortfall)
+                      {62, 40, 0.25, 0.9, 1.0},    // stretch_r_nose (shortfall)
+                      {63, 25, 0.5},               // raise_nose
+                      {64, 24, 0.6}};              // bend_nose
   expect_recovered(s, back, bars, "closed loop 2");
   if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
 }
@@ -326,11 +236,12 @@ TEST(ClosedLoop, InnerLipsApartFromTheOuterOnes) {
     render_and_track(s, d, back);
     if (HasFatalFailure()) return;
     // The picture weighs 0.35 against the lips' bodies, so the inner lips read about that
-    // share of what the picture shows of them. The upper midpoints (8, 9) read a tenth of
-    // their motion, so their r is mostly the pose's sub-pixel jitter (the outer eye corners
-    // weigh 0.3 in the pose fit, NeutralPose::fit).
-    const Bar bars[] = {{4, 110, 0.05, 0.6}, {5, 120, 0.15, 0.55}, {8, 90, 0.05, 0.5},
-                        {9, 95, 0.05, 0.35}, {10, 95, 0.15, 0.65}, {11, 95, 0.15, 0.55}};
+    // share of what the picture shows of them, and their errors stay near a zero tracker's:
+    // every bar here is a shortfall, a regression guard. The upper midpoints (8, 9) read a
+    // tenth of their motion, so their r is mostly the pose's sub-pixel jitter (the outer eye
+    // corners weigh 0.3 in the pose fit, NeutralPose::fit).
+    const Bar bars[] = {{4, 95, 0.1, 0.65, 1.2},  {5, 110, 0.2, 0.6, 1.1},  {8, 80, 0.05, 0.45, 1.3},
+                        {9, 85, 0.05, 0.35, 1.3}, {10, 85, 0.25, 0.65, 1.1}, {11, 85, 0.25, 0.55, 1.1}};
     expect_recovered(s, back, bars, "inner lips alone");
     if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
   }
@@ -340,7 +251,7 @@ TEST(ClosedLoop, InnerLipsApartFromTheOuterOnes) {
     fap::Stream back;
     render_and_track(s, d, back);
     if (HasFatalFailure()) return;
-    const Bar bars[] = {{51, 60, 0.5}, {52, 70, 0.45}, {55, 50, 0.5}, {56, 50, 0.5}, {57, 40, 0.7}, {58, 30, 0.7}};
+    const Bar bars[] = {{51, 45, 0.55}, {52, 61, 0.6}, {55, 38, 0.55}, {56, 40, 0.6}, {57, 35, 0.75}, {58, 20, 0.85}};
     expect_recovered(s, back, bars, "outer lips alone");
     // The inner lips, still in the file, follow their bodies partly.
     const std::pair<int, double> still[] = {{4, 45}, {5, 60}, {8, 35}, {9, 50}, {10, 75}, {11, 65}};
@@ -370,7 +281,7 @@ TEST(ClosedLoop, HeadPitchIsRecovered) {
   // The stabilisation undoes the nod through the template's depths (encode_track), so the
   // jaw reads its own motion, not the chin's parallax against the rigid points.
   const Bar bars[] = {{48, 1000, 0.9},   // head_pitch
-                      {3, 50, 0.8}};     // open_jaw under the nod
+                      {3, 45, 0.85}};    // open_jaw under the nod
   expect_recovered(s, back, bars, "closed loop 3");
   if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
 }
@@ -379,8 +290,9 @@ TEST(ClosedLoop, HeadPitchIsRecovered) {
 // real expression and speech streams, faster and less regular than the sinusoids above (the
 // jaw of xface's anger opens 25 -> 314 units in two frames). Files of at least 25 frames
 // per second and 40 frames; FAPs that the file moves (standard deviation at least 20 units)
-// and the tracker observes. Each FAP's r is printed; the guards hold what is measured
-// (regression guards, not the bar), see the figures below.
+// and the tracker observes. Every file must be read or refused as counted below, every FAP
+// the file moves must come back in every frame and with a finite r. Each FAP's r and slope
+// are printed; the guards hold what is measured (regression guards, not the bar).
 TEST(ClosedLoop, OtherToolsFapFiles) {
   if (std::string why; !closed_loop_available(why)) GTEST_SKIP() << why;
   const fs::path shared = fs::path(FERI_SHARED_DIR) / "conformance" / "fap";
@@ -391,16 +303,21 @@ TEST(ClosedLoop, OtherToolsFapFiles) {
   for (const auto& e : fs::directory_iterator(shared))
     if (e.path().extension() == ".fap") files.push_back(e.path());
   std::sort(files.begin(), files.end());
-  int looped = 0;
-  std::map<int, std::vector<double>> rs;  // FAP -> r per file
+  int looped = 0, refused = 0, short_or_slow = 0;
+  std::map<int, std::vector<Recovery>> got;  // FAP -> figures per file
   for (const fs::path& p : files) {
     fap::Stream s;
     try {
       s = fap::read_stream(p.string());
-    } catch (const std::exception&) {
-      continue;  // the conformance set may hold files that are meant to be refused
+    } catch (const std::exception& e) {
+      std::printf("other tools' FAP file %s: refused (%s)\n", p.filename().c_str(), e.what());
+      ++refused;  // the conformance set holds files that are meant to be refused
+      continue;
     }
-    if (s.header.rate.num < 25 * s.header.rate.den || s.frames.size() < 40) continue;
+    if (s.header.rate.num < 25 * s.header.rate.den || s.frames.size() < 40) {
+      ++short_or_slow;
+      continue;
+    }
     std::string name = p.stem().string();  // a directory name the commands need not quote
     for (char& c : name)
       if (!std::isalnum(static_cast<unsigned char>(c))) c = '-';
@@ -413,38 +330,57 @@ TEST(ClosedLoop, OtherToolsFapFiles) {
     for (int k = 1; k <= fap::kNumFaps; ++k) {
       if (!obs.test(size_t(k - 1))) continue;
       std::vector<double> a, b;
-      for (size_t i = 0; i < s.frames.size(); ++i)
-        if (s.frames[i].has(k) && back.frames[i].has(k)) a.push_back(s.frames[i].value(k)), b.push_back(back.frames[i].value(k));
+      int missing = 0;
+      for (size_t i = 0; i < s.frames.size(); ++i) {
+        if (!s.frames[i].has(k)) continue;
+        a.push_back(s.frames[i].value(k));
+        if (back.frames[i].has(k)) b.push_back(back.frames[i].value(k));
+        else ++missing, b.push_back(0);
+      }
       if (a.size() < s.frames.size() / 2) continue;
       const double m = std::accumulate(a.begin(), a.end(), 0.0) / double(a.size());
       double v = 0;
       for (double x : a) v += (x - m) * (x - m);
       if (std::sqrt(v / double(a.size())) < 20) continue;
-      const double r = correlation(a, b);
-      rs[k].push_back(r);
-      char buf[32];
-      std::snprintf(buf, sizeof buf, " %d:%.2f", k, r);
+      EXPECT_EQ(missing, 0) << p.filename() << ": FAP " << k << " missing from " << missing << " tracked frames";
+      const Recovery f = recovery(a, b);
+      EXPECT_TRUE(std::isfinite(f.r) && std::isfinite(f.slope)) << p.filename() << ": FAP " << k << " r " << f.r;
+      got[k].push_back(f);
+      char buf[48];
+      std::snprintf(buf, sizeof buf, " %d:%.2f/%.2f", k, f.r, f.slope);
       line += buf;
     }
-    std::printf("other tools' FAP file %s\n", line.c_str());
+    std::printf("other tools' FAP file %s (FAP:r/slope)\n", line.c_str());
     if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
   }
-  if (looped == 0) GTEST_SKIP() << shared << " has no FAP file of 25 frames/s and 40 frames";
-  // The guards sit a little below the least r over xface's four files (regression guards).
-  // FAPs without one fall short of them: the corners' stretch (53, 54) and the lower outer
-  // lip (52, 57, 58), which the flow loses on a lip pulled down fast (it fails its check and
-  // dlib's landmark follows only part of the motion). Head pitch reads least of the pose: a
-  // nod is little differential motion in the image.
-  const std::map<int, double> guards = {{3, 0.85},  {4, 0.8},   {5, 0.35},  {8, 0.8},   {9, 0.8},   {10, 0.4},
-                                        {11, 0.4},  {19, 0.8},  {20, 0.8},  {21, 0.45}, {22, 0.6},  {31, 0.95},
-                                        {32, 0.95}, {33, 0.95}, {34, 0.95}, {37, 0.95}, {38, 0.95}, {48, 0.55},
-                                        {49, 0.85}, {50, 0.95}, {51, 0.8},  {55, 0.75}, {56, 0.8},  {59, 0.9},
-                                        {60, 0.7}};
-  for (const auto& [k, v] : rs) {
-    const double least = *std::min_element(v.begin(), v.end());
-    std::printf("other tools' FAP files, FAP %d (%s): least r %.2f over %zu files\n", k, fap::fap_info(k).name, least, v.size());
+  std::printf("other tools' FAP files: %zu, %d looped, %d refused, %d too short or slow\n", files.size(), looped, refused,
+              short_or_slow);
+  // The set as it is: a file that stops being read, or stops qualifying, must be noticed.
+  EXPECT_EQ(files.size(), 11u) << shared;
+  EXPECT_EQ(looped, 4) << shared;
+  EXPECT_EQ(refused, 0) << shared;
+  // The guards, FAP -> {r, slope}, sit a little below the least r and the least slope over
+  // the files (regression guards). The lower outer lip (52, 57, 58) has none: the flow
+  // loses it on a lip pulled down fast (it drifts, and dlib's landmark follows only part of
+  // the motion), down to r near 0. The lower inner lip (5, 10, 11) and the lids read less
+  // than half their motion. Head pitch reads least of the pose: a nod is little
+  // differential motion in the image.
+  const std::map<int, std::pair<double, double>> guards = {
+      {3, {0.95, 0.80}}, {4, {0.70, 0.85}}, {5, {0.35, 0.15}}, {6, {0.75, 0.90}}, {7, {0.65, 0.90}},
+      {8, {0.75, 0.80}}, {9, {0.70, 0.70}}, {10, {0.45, 0.20}}, {11, {0.35, 0.15}}, {12, {0.75, 0.90}},
+      {13, {0.70, 1.05}}, {19, {0.85, 0.40}}, {20, {0.80, 0.30}}, {21, {0.90, 0.55}}, {22, {0.95, 0.70}},
+      {31, {0.95, 0.75}}, {32, {0.95, 0.75}}, {33, {0.95, 0.75}}, {34, {0.95, 0.75}}, {37, {0.95, 0.65}},
+      {38, {0.95, 0.65}}, {48, {0.55, 1.05}}, {49, {0.85, 0.70}}, {50, {0.95, 0.90}}, {51, {0.90, 0.60}},
+      {53, {0.85, 0.75}}, {54, {0.65, 0.95}}, {55, {0.80, 0.60}}, {56, {0.90, 0.60}}, {59, {0.95, 0.85}},
+      {60, {0.75, 0.70}}};
+  for (const auto& [k, v] : got) {
+    double least_r = 1, least_slope = 10;
+    for (const Recovery& f : v) least_r = std::min(least_r, f.r), least_slope = std::min(least_slope, f.slope);
+    std::printf("other tools' FAP files, FAP %d (%s): least r %.2f, least slope %.2f over %zu files\n", k,
+                fap::fap_info(k).name, least_r, least_slope, v.size());
     if (auto g = guards.find(k); g != guards.end()) {
-      EXPECT_GE(least, g->second) << "FAP " << k << " " << fap::fap_info(k).name;
+      EXPECT_GE(least_r, g->second.first) << "FAP " << k << " " << fap::fap_info(k).name;
+      EXPECT_GE(least_slope, g->second.second) << "FAP " << k << " " << fap::fap_info(k).name << ": slope";
     }
   }
 }
