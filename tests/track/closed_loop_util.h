@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "fap/fap.h"
-#include "render/data.h"
+#include "render/data_paths.h"
 #include "tests/track/track_test_util.h"
 
 namespace track_test {
