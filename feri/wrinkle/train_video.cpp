@@ -10,6 +10,7 @@
 #include <optional>
 
 #include "feri/track/head_pose.h"
+#include "feri/track/track.h"
 #include "feri/wrinkle/evaluate.h"
 #include "feri/wrinkle/performer.h"
 #include "feri/wrinkle/model_file.h"
@@ -125,7 +126,8 @@ std::string default_alignment() {
 }  // namespace
 
 std::filesystem::path default_wrinkle_model_path() {
-  return data::cache_dir() / ("default-franck-0-950-" + default_alignment() + "-e" + std::to_string(kFeriExtraction) + ".feri");
+  return data::cache_dir() / ("default-franck-0-950-" + default_alignment() + "-e" + std::to_string(kFeriExtraction) + "-t" +
+                               std::to_string(kTrackerRevision) + ".feri");
 }
 
 std::shared_ptr<const WrinkleModel> default_wrinkle_model(const render::LandmarkDetector& detector,

@@ -42,8 +42,8 @@ VideoTrainResult train_from_video(const std::string& video, const render::Landma
                                   const VideoTrainOptions& options);
 
 // The default model: franck.mp4 frames 0-949, trained on first use and cached in
-// data::cache_dir() under a name that carries its alignment and extraction revision (a
-// model trained otherwise is never read back). note() receives progress messages.
+// data::cache_dir() under a name that carries its alignment, its extraction revision and the
+// tracker's (a model trained otherwise is never read back). note() receives progress messages.
 std::shared_ptr<const WrinkleModel> default_wrinkle_model(const render::LandmarkDetector& detector,
                                                           const std::function<void(const std::string&)>& note = {});
 std::filesystem::path default_wrinkle_model_path();
