@@ -184,7 +184,7 @@ TEST(ClosedLoop, SecondFileHoldsWhatIsReached) {
   // colours. ClosedLoop.InnerLipsApartFromTheOuterOnes holds what remains when they do not
   // move together. Where the tracker falls short, the bars only guard against a regression:
   //  - The lower lids (21, 22, about a pixel of motion on this face) and the nostrils (61,
-  //    62) read a third of their motion, their errors above 0.6 of a zero tracker's.
+  //    62) read only part of their motion, their errors above 0.6 of a zero tracker's.
   //  - The slopes below 0.75 (the upper lip, the brows' squeeze, the nose): the flow window
   //    averaging a feature with skin beside it that moves less. The nose keeps the 15 px
   //    window because franck's real frames are reproduced better with it.

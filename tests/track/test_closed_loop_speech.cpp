@@ -55,8 +55,9 @@ void speech_loop(double hz, std::span<const Bar> bars) {
 //    window and which dlib follows only in part; at 4 Hz the outer one reads worse than
 //    zeros would.
 //  - The upper lids (19, 20: 3.1/3.2 are the mean of two lid landmarks of which the
-//    renderer moves one fully and the other only through the spline; slope 0.4 at 0.5 Hz too).
-//  - The upper lip's middle (4, 51) and, at 4 Hz, the corners read 0.55-0.75 of their motion.
+//    renderer moves one fully and the other only through the spline, so they fall short at
+//    slow rates too: geometry, not speed).
+//  - The upper lip's middle (4, 51) and, at 4 Hz, the corners read only part of their motion.
 TEST(ClosedLoopSpeech, At2Hz) {
   const Bar bars[] = {{3, 25, 0.85},              // open_jaw
                       {6, 30, 0.75},              // stretch_l_cornerlip
