@@ -144,9 +144,15 @@ int run_eval(const EvalArgs& a) {
   if (!a.plot.empty())
     write_png(a.plot, eval_plot(ev, (video_name(a).empty() ? "standard input" : video_name(a)) + " frames " + a.frames +
                                         " every " + std::to_string(a.every) + ": self-reenactment, model " + a.model));
-  std::fprintf(stdout, "self-reenactment: landmark distance %.2f%% of the inter-ocular distance (%d of %d frames), "
+  std::string regions;
+  for (size_t r = 0; r < kNumLandmarkRegions; ++r) {
+    char buf[48];
+    std::snprintf(buf, sizeof buf, "%s%s %.2f", r ? ", " : "", kLandmarkRegions[r].name, m.landmark_regions[r]);
+    regions += buf;
+  }
+  std::fprintf(stdout, "self-reenactment: landmark distance %.2f%% of the inter-ocular distance (%s; %d of %d frames), "
                "face-region SSIM %.4f, PSNR %.2f dB, L1 %.2f\n",
-               m.landmarks, ev.landmark_frames, ev.frames(), m.face_ssim, m.face_psnr, m.face_l1);
+               m.landmarks, regions.c_str(), ev.landmark_frames, ev.frames(), m.face_ssim, m.face_psnr, m.face_l1);
   std::fprintf(stdout,
                "wrinkle-region SSIM %s with wrinkles: %.4f -> %.4f (%+.4f), PSNR %.2f -> %.2f dB; %d of %d frames better; "
                "model %s (sigma %.2f)\n",

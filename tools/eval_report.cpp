@@ -14,24 +14,33 @@ namespace feri::tools {
 namespace {
 
 struct Column {
-  const char* name;
-  double FrameScore::*field;
-};
-constexpr Column kColumns[] = {
-    {"landmarks_iod_pct", &FrameScore::landmarks}, {"face_ssim", &FrameScore::face_ssim},
-    {"face_psnr", &FrameScore::face_psnr},         {"face_l1", &FrameScore::face_l1},
-    {"ssim_geo", &FrameScore::ssim_geometry},      {"ssim_feri", &FrameScore::ssim_wrinkles},
-    {"psnr_geo", &FrameScore::psnr_geometry},      {"psnr_feri", &FrameScore::psnr_wrinkles},
+  std::string name;
+  std::function<double(const FrameScore&)> value;
 };
 
+std::vector<Column> columns() {
+  auto field = [](double FrameScore::*f) { return [f](const FrameScore& s) { return s.*f; }; };
+  std::vector<Column> c = {{"landmarks_iod_pct", field(&FrameScore::landmarks)}};
+  for (size_t r = 0; r < kNumLandmarkRegions; ++r)
+    c.push_back({std::string("landmarks_") + kLandmarkRegions[r].name + "_iod_pct",
+                 [r](const FrameScore& s) { return s.landmark_regions[r]; }});
+  for (auto [name, f] : {std::pair{"face_ssim", &FrameScore::face_ssim}, {"face_psnr", &FrameScore::face_psnr},
+                         {"face_l1", &FrameScore::face_l1}, {"ssim_geo", &FrameScore::ssim_geometry},
+                         {"ssim_feri", &FrameScore::ssim_wrinkles}, {"psnr_geo", &FrameScore::psnr_geometry},
+                         {"psnr_feri", &FrameScore::psnr_wrinkles}})
+    c.push_back({name, field(f)});
+  return c;
+}
+
 std::string tsv(const Evaluation& ev) {
+  const std::vector<Column> cols = columns();
   std::string s = "frame";
-  for (const Column& c : kColumns) s += std::string("\t") + c.name;
+  for (const Column& c : cols) s += "\t" + c.name;
   s += '\n';
   auto row = [&](const std::string& label, const FrameScore& f) {
     s += label;
-    for (const Column& c : kColumns) {
-      const double v = f.*c.field;
+    for (const Column& c : cols) {
+      const double v = c.value(f);
       char buf[32] = "";
       if (!std::isnan(v)) std::snprintf(buf, sizeof buf, "%.6g", v);
       s += std::string("\t") + buf;
@@ -44,9 +53,13 @@ std::string tsv(const Evaluation& ev) {
 }
 
 std::string json_text(const Evaluation& ev) {
-  auto obj = [](const FrameScore& f) {
+  const std::vector<Column> cols = columns();
+  auto obj = [&](const FrameScore& f) {
     nlohmann::json j = nlohmann::json::object();
-    for (const Column& c : kColumns) j[c.name] = std::isnan(f.*c.field) ? nlohmann::json(nullptr) : nlohmann::json(f.*c.field);
+    for (const Column& c : cols) {
+      const double v = c.value(f);
+      j[c.name] = std::isnan(v) ? nlohmann::json(nullptr) : nlohmann::json(v);
+    }
     return j;
   };
   nlohmann::json frames = nlohmann::json::array();

@@ -88,14 +88,16 @@ std::string range_text(int64_t first, int64_t end) {
   return std::to_string(first) + ":" + (end < 0 ? std::string() : std::to_string(end));
 }
 
-// Mean distance of a's landmarks mapped by s to b's, in % of b's inter-ocular distance.
-double landmark_distance(const std::vector<cv::Point2f>& a, const Similarity& s, const std::vector<cv::Point2f>& b) {
+// Mean distance of a's landmarks [first, last] mapped by s to b's, in % of b's inter-ocular
+// distance.
+double landmark_distance(const std::vector<cv::Point2f>& a, const Similarity& s, const std::vector<cv::Point2f>& b,
+                         int first, int last) {
   double sum = 0;
-  for (size_t k = 0; k < a.size(); ++k) {
-    const cv::Point2f d = s(a[k]) - b[k];
+  for (int k = first; k <= last; ++k) {
+    const cv::Point2f d = s(a[size_t(k)]) - b[size_t(k)];
     sum += std::hypot(double(d.x), double(d.y));
   }
-  return 100 * sum / double(a.size()) / inter_ocular(b);
+  return 100 * sum / double(last - first + 1) / inter_ocular(b);
 }
 
 // One frame: the real image aligned to the render and the scores (face-region measures of
@@ -109,7 +111,11 @@ Compared compare(const RenderAlignment& a, const cv::Mat& img, const cv::Mat& ge
   Compared c;
   FrameScore& f = c.score;
   const Similarity& s = a.similarity;
-  f.landmarks = a.real.empty() ? std::numeric_limits<double>::quiet_NaN() : landmark_distance(a.real, s, a.render);
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  f.landmarks = a.real.empty() ? kNaN : landmark_distance(a.real, s, a.render, 0, int(a.real.size()) - 1);
+  for (size_t r = 0; r < kNumLandmarkRegions; ++r)
+    f.landmark_regions[r] =
+        a.real.empty() ? kNaN : landmark_distance(a.real, s, a.render, kLandmarkRegions[r].first, kLandmarkRegions[r].last);
   cv::warpAffine(img, c.real, cv::Mat(s.matrix()), img.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
   const Masks m = make_masks(curves, img.size());
   cv::Mat g0, g1, g2;
@@ -155,16 +161,21 @@ void oracle_ratio(const RatioExtractor& ex, const WrinkleModel& model, EvalRatio
 }
 
 FrameScore mean_of(const std::vector<FrameScore>& v) {
-  FrameScore m{-1, 0, 0, 0, 0, 0, 0, 0, 0};
+  FrameScore m;
+  m.frame = -1;
   int lm = 0;
   for (const FrameScore& f : v) {
-    if (!std::isnan(f.landmarks)) m.landmarks += f.landmarks, ++lm;
+    if (!std::isnan(f.landmarks)) {
+      m.landmarks += f.landmarks, ++lm;
+      for (size_t r = 0; r < kNumLandmarkRegions; ++r) m.landmark_regions[r] += f.landmark_regions[r];
+    }
     m.face_ssim += f.face_ssim, m.face_psnr += f.face_psnr, m.face_l1 += f.face_l1;
     m.ssim_geometry += f.ssim_geometry, m.ssim_wrinkles += f.ssim_wrinkles;
     m.psnr_geometry += f.psnr_geometry, m.psnr_wrinkles += f.psnr_wrinkles;
   }
   const double n = double(v.size());
   m.landmarks = lm ? m.landmarks / lm : std::numeric_limits<double>::quiet_NaN();
+  for (double& d : m.landmark_regions) d = lm ? d / lm : std::numeric_limits<double>::quiet_NaN();
   m.face_ssim /= n, m.face_psnr /= n, m.face_l1 /= n;
   m.ssim_geometry /= n, m.ssim_wrinkles /= n, m.psnr_geometry /= n, m.psnr_wrinkles /= n;
   return m;

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <Eigen/Dense>
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -40,6 +41,16 @@ struct RenderAlignment {
 RenderAlignment align_to_render(const render::LandmarkDetector& detector, const cv::Mat& real, const cv::Mat& render,
                                 const render::Similarity& fallback);
 
+// The parts of the face the landmark distance is also given for (iBUG index ranges), so a
+// mean can be read as where the render and the real frame part.
+struct LandmarkRegion {
+  const char* name;
+  int first, last;
+};
+inline constexpr LandmarkRegion kLandmarkRegions[] = {
+    {"outline", 0, 16}, {"brows", 17, 26}, {"nose", 27, 35}, {"eyes", 36, 47}, {"mouth", 48, 67}};
+inline constexpr size_t kNumLandmarkRegions = std::size(kLandmarkRegions);
+
 // One frame's scores. Luminance 0..255 throughout. The face region is inside the render's
 // face outline, the wrinkle region that minus the brows, eyes, nose and mouth.
 struct FrameScore {
@@ -47,6 +58,7 @@ struct FrameScore {
   // Mean distance of the 68 landmarks, real (aligned) to rendered, in % of the rendered
   // inter-ocular distance; NaN when dlib finds no face in one of the two.
   double landmarks = 0;
+  std::array<double, kNumLandmarkRegions> landmark_regions{};  // the same, by kLandmarkRegions
   double face_ssim = 0, face_psnr = 0, face_l1 = 0;  // the render with the wrinkles, face region
   double ssim_geometry = 0, ssim_wrinkles = 0, psnr_geometry = 0, psnr_wrinkles = 0;  // wrinkle region
 };

@@ -131,14 +131,22 @@ TEST_F(TrainCli, TrainsEvaluatesAndRendersWithTheModel) {
   std::istringstream tsv(slurp(dir_ / "t.tsv"));
   std::string line;
   ASSERT_TRUE(std::getline(tsv, line));
-  EXPECT_EQ(line, "frame\tlandmarks_iod_pct\tface_ssim\tface_psnr\tface_l1\tssim_geo\tssim_feri\tpsnr_geo\tpsnr_feri");
+  EXPECT_EQ(line,
+            "frame\tlandmarks_iod_pct\tlandmarks_outline_iod_pct\tlandmarks_brows_iod_pct\tlandmarks_nose_iod_pct\t"
+            "landmarks_eyes_iod_pct\tlandmarks_mouth_iod_pct\tface_ssim\tface_psnr\tface_l1\tssim_geo\tssim_feri\tpsnr_geo\tpsnr_feri");
   std::vector<std::string> frames;
   while (std::getline(tsv, line)) {
     std::istringstream r(line);
     std::string frame;
     double lm = 0, face_ssim = 0, face_psnr = 0, face_l1 = 0, ssim_geo = 0, ssim_feri = 0;
-    ASSERT_TRUE(r >> frame >> lm >> face_ssim >> face_psnr >> face_l1 >> ssim_geo >> ssim_feri) << line;
+    double outline = 0, brows = 0, nose = 0, eyes = 0, mouth = 0;
+    ASSERT_TRUE(r >> frame >> lm >> outline >> brows >> nose >> eyes >> mouth >> face_ssim >> face_psnr >> face_l1 >> ssim_geo >>
+                ssim_feri)
+        << line;
     frames.push_back(frame);
+    // The parts' distances are means over their landmarks (17 outline, 10 brows, 9 nose,
+    // 12 eyes, 20 mouth), so the whole face's is their landmark-weighted mean.
+    EXPECT_NEAR(lm, (17 * outline + 10 * brows + 9 * nose + 12 * eyes + 20 * mouth) / 68, 0.01 * lm) << line;
     EXPECT_GT(lm, 0.1) << line;
     EXPECT_LT(lm, 30) << line;
     for (double v : {face_ssim, ssim_geo, ssim_feri}) EXPECT_TRUE(v > 0 && v <= 1) << line;
@@ -149,7 +157,8 @@ TEST_F(TrainCli, TrainsEvaluatesAndRendersWithTheModel) {
   ASSERT_EQ(feri("eval " + q(video_) + " --model " + q(model) + " --frames 200:230 --every 20 --table " + q(dir_ / "t.json") + " -q"), 0)
       << err();
   const std::string json = slurp(dir_ / "t.json");
-  for (const char* key : {"\"frames\"", "\"mean\"", "\"frame\": 220", "\"landmarks_iod_pct\"", "\"wrinkles_better\""})
+  for (const char* key : {"\"frames\"", "\"mean\"", "\"frame\": 220", "\"landmarks_iod_pct\"", "\"landmarks_outline_iod_pct\"",
+                          "\"wrinkles_better\""})
     EXPECT_NE(json.find(key), std::string::npos) << key << " in\n" << json;
 
   // The model in the render path.
@@ -296,7 +305,8 @@ TEST_F(TrainCli, DefaultModelIsTrainedOnFirstUseAndCached) {
   ASSERT_EQ(feri("eval " + q(video_) + " --model " + q(cached) + " --frames 950:2000 --every 25 -q"), 0) << err();
   const EvalScores e = eval_scores(out());
   // Guards a little below what the self-reenactment reaches (the figures are in the commit
-  // that set them); the landmark distance is mostly the tracker's head-rotation error.
+  // that set them); the landmark distance is mostly the face outline's (the jaw line sits
+  // lower in the real frames than in the renders).
   EXPECT_LT(e.landmarks, 6.5) << out();
   EXPECT_GE(e.ssim_wrinkles - e.ssim_geometry, 0.015) << out();
   EXPECT_GE(e.better, 0.75 * e.frames) << out();
