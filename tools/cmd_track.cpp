@@ -92,10 +92,9 @@ int run_track(const TrackArgs& a) {
   const Track& track = r.track;
   if (track.lost > 0)
     std::fprintf(stderr,
-                 "feri: warning: %s: the face was lost in %lld of %zu frames (first at frame %lld); those frames "
-                 "are written with every FAP masked out\n",
-                 a.video.c_str(), static_cast<long long>(track.lost), track.frames.size(),
-                 static_cast<long long>(r.first_lost));
+                 "feri: warning: %s: no face in %lld of %zu frames (%s); those frames are written with every FAP "
+                 "masked out\n",
+                 a.video.c_str(), static_cast<long long>(track.lost), track.frames.size(), ranges_text(r.lost).c_str());
   if (!a.quiet) {
     std::fprintf(stderr, "feri: %s: %zu frames at %s fps tracked in %.1f s (%.0f frames/s), %lld lost; neutral frame %lld%s\n",
                  a.video.c_str(), track.frames.size(), fap::format_rate(track.rate).c_str(), track.seconds,

@@ -40,6 +40,29 @@ void write_faps(fap::Sink& faps, const std::string& video, const TrackFapsOption
 
 }  // namespace
 
+std::vector<FrameRange> lost_ranges(const Track& track) {
+  std::vector<FrameRange> out;
+  for (size_t i = 0; i < track.frames.size(); ++i) {
+    if (track.frames[i].found) continue;
+    if (!out.empty() && out.back().end == int64_t(i))
+      ++out.back().end;
+    else
+      out.push_back({int64_t(i), int64_t(i) + 1});
+  }
+  return out;
+}
+
+std::string ranges_text(const std::vector<FrameRange>& ranges, size_t most) {
+  std::string s = ranges.size() == 1 && ranges[0].end - ranges[0].first == 1 ? "frame " : "frames ";
+  for (size_t k = 0; k < ranges.size() && k < most; ++k) {
+    if (k) s += ", ";
+    s += std::to_string(ranges[k].first);
+    if (ranges[k].end - ranges[k].first > 1) s += "-" + std::to_string(ranges[k].end - 1);
+  }
+  if (ranges.size() > most) s += " and " + std::to_string(ranges.size() - most) + " more";
+  return s;
+}
+
 TrackedFaps track_faps(const std::string& video, const render::LandmarkDetector& detector, fap::Sink& faps,
                        const TrackFapsOptions& options) {
   TrackOptions track = options.track;
@@ -49,8 +72,7 @@ TrackedFaps track_faps(const std::string& video, const render::LandmarkDetector&
   TrackedFaps r;
   r.track = track_video(video, detector, track);
   r.encoded = encode_track(r.track, options.neutral);
-  for (size_t i = 0; i < r.track.frames.size() && r.first_lost < 0; ++i)
-    if (!r.track.frames[i].found) r.first_lost = int64_t(i);
+  r.lost = lost_ranges(r.track);
 
   write_faps(faps, video, options, r);
   if (options.curves_file) {

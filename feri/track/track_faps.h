@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <string>
+#include <vector>
 
 #include "fap/fap.h"
 #include "feri/track/encode.h"
@@ -28,11 +29,22 @@ struct TrackFapsOptions {
   int overlay_fd = -1;
 };
 
+// Frames [first, end) of a video.
+struct FrameRange {
+  int64_t first = 0, end = 0;
+  bool operator==(const FrameRange&) const = default;
+};
+
 struct TrackedFaps {
   Track track;
   Encoded encoded;
-  int64_t first_lost = -1;  // the first frame without a face, -1 when none
+  std::vector<FrameRange> lost;  // the stretches without a face, in order (their FAPs are masked out)
 };
+
+// The stretches of a track's frames without a face.
+std::vector<FrameRange> lost_ranges(const Track& track);
+// "frames 40-69, 100" (inclusive, as users read them); past `most` stretches, "and N more".
+std::string ranges_text(const std::vector<FrameRange>& ranges, size_t most = 8);
 
 // Tracks the video and writes its FAP header and frames into faps (then flushed), the curves
 // and the overlay. Throws TrackError (as track_video and encode_track do, and when the curves

@@ -238,7 +238,7 @@ TEST_F(Franck, LibraryCallWritesTheFapsAndCurvesItReturns) {
     r = feri::track_faps(video->string(), *det_, sink, o);
   }
   ASSERT_EQ(r.track.frames.size(), 24u);
-  EXPECT_EQ(r.first_lost, -1);
+  EXPECT_TRUE(r.lost.empty());
   EXPECT_EQ(r.encoded.neutral, 5);
   const feri::Encoded again = feri::encode_track(r.track, 5);
   ASSERT_EQ(again.frames.size(), r.encoded.frames.size());
@@ -306,4 +306,62 @@ TEST_F(Franck, CommandWritesFbaThatDecodesToTheFapFile) {
   EXPECT_EQ(frames, 24);
   EXPECT_GT(moving, 100) << "the stretch moves the face";
   if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
+}
+
+// A stretch without a face (the performer out of the picture): its frames are written with
+// every FAP masked, the warning names the stretch, and the tracker picks the face up after it
+// and reads it as it would have without the stretch.
+TEST_F(Franck, AStretchWithoutAFaceIsMaskedNamedAndLeftBehind) {
+  auto video = feri::data::find(Item::FranckVideo);
+  const fs::path d = temp_dir() / "gap";
+  fs::create_directories(d);
+  const fs::path gap = d / "gap.mkv";
+  constexpr int kFrames = 96, kGapFirst = 30, kGapEnd = 54;
+  {
+    feri::render::VideoReader in(video->string());
+    feri::render::VideoOptions vo;
+    vo.rate = in.rate();
+    auto out = feri::render::open_video(gap.string(), in.size(), vo);
+    cv::Mat img;
+    for (int i = 0; i < kFrames && in.read(img); ++i) {
+      if (i >= kGapFirst && i < kGapEnd) img.setTo(cv::Scalar(200, 120, 40));  // a wall
+      out->write(img);
+    }
+    out->finish();
+  }
+  const std::string args = " --max-frames " + std::to_string(kFrames) + " --neutral-frame 5 -q -o ";
+  CmdResult r = run("track " + gap.string() + args + (d / "gap.fap").string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("no face in 24 of 96 frames (frames 30-53)"), std::string::npos) << r.output;
+  ASSERT_EQ(run("track " + video->string() + args + (d / "whole.fap").string()).status, 0);
+  const fap::Stream g = fap::read_stream((d / "gap.fap").string()), w = fap::read_stream((d / "whole.fap").string());
+  ASSERT_EQ(g.frames.size(), size_t(kFrames));
+  ASSERT_EQ(w.frames.size(), size_t(kFrames));
+  for (int i = 0; i < kFrames; ++i) {
+    const bool lost = i >= kGapFirst && i < kGapEnd;
+    EXPECT_EQ(g.frames[size_t(i)].mask.none(), lost) << "frame " << i;
+  }
+  // Picked up again: after the stretch (but its first frames, which the flow's restart and
+  // the smoothing still touch) the FAPs that move follow the video without the stretch. They
+  // follow it up to an offset: the restart takes dlib's landmarks, which the flow of the
+  // unbroken track may keep within dlib's tolerance of (TrackOptions::dlib_tolerance).
+  int moving = 0;
+  for (int k : {3, 4, 5, 6, 7, 12, 13, 51, 52, 53, 54}) {
+    std::vector<double> a, b;
+    for (int i = kGapEnd + 6; i < kFrames; ++i) {
+      if (!w.frames[size_t(i)].has(k)) continue;
+      ASSERT_TRUE(g.frames[size_t(i)].has(k)) << "frame " << i << " FAP " << k;
+      a.push_back(g.frames[size_t(i)].value(k)), b.push_back(w.frames[size_t(i)].value(k));
+    }
+    double mean = 0, var = 0;
+    for (double v : b) mean += v / double(b.size());
+    for (double v : b) var += (v - mean) * (v - mean) / double(b.size());
+    if (b.size() < 20 || std::sqrt(var) < 20) continue;  // not enough motion to follow
+    ++moving;
+    const double r = correlation(a, b);
+    std::printf("FAP %d after the stretch: r %.3f against the video without it (sd %.0f units)\n", k, r, std::sqrt(var));
+    // The lower outer lip middle's flow drifts on its own (issue 20), so it follows less.
+    EXPECT_GT(r, k == 52 ? 0.6 : 0.8) << "FAP " << k;
+  }
+  EXPECT_GE(moving, 4);
 }
