@@ -71,10 +71,11 @@ struct Tracker::Impl {
   // read the turn, and the carry correction would put it on the lip corners.)
   static bool dlib_leads(size_t i) { return (i >= 61 && i <= 63) || (i >= 65 && i <= 67); }
   static bool outer_lip_between_corners(size_t i) { return (i >= 49 && i <= 53) || (i >= 55 && i <= 59); }
-  // The points that also flow from the key frame (flow_from_key_frame): the upper outer
-  // lip and the eyelids (the eye contours less their corners).
+  // The points that also flow from the key frame (flow_from_key_frame): the outer lips
+  // less their corners and the points beside them, and the eyelids (the eye contours less
+  // their corners).
   static bool flows_from_key_frame(size_t i) {
-    return (i >= 49 && i <= 53) || (i >= 37 && i <= 47 && i != 39 && i != 42 && i != 45);
+    return (i >= 49 && i <= 53) || (i >= 56 && i <= 58) || (i >= 37 && i <= 47 && i != 39 && i != 42 && i != 45);
   }
 
   // dlib's landmarks in `box` (stable: LandmarkDetector::stable_landmarks), the
@@ -251,15 +252,17 @@ struct Tracker::Impl {
     }
   }
 
-  // The upper outer lip and the eyelids also flow from the key frame, starting where the
-  // flow from the previous frame put them: where that flow passes the forward-backward check
-  // and lands within 0.1 IOD, it takes the place of the frame-to-frame flow, which adds a
-  // little error at every frame (on real streams it carries the upper lip away within
-  // seconds) and loses the lids' texture on a blink; the price is slightly smaller blinks.
-  // Not the lower lip, which stretches over the teeth as it opens (its flow from the key
-  // frame then passes the check at the wrong place), nor the lip corners, which on a real
-  // face fold as they stretch, nor the jaw line. One pyramid level: the starting point is
-  // close.
+  // The outer lips and the eyelids also flow from the key frame, starting where the flow
+  // from the previous frame put them: where that flow passes the forward-backward check and
+  // lands within 0.1 IOD, it takes the place of the frame-to-frame flow, and its own check
+  // error that of the frame-to-frame one (whose failure would hand the point to dlib). The
+  // frame-to-frame flow adds a little error at every frame: on real streams it carries the
+  // upper lip away within seconds, and on the lower lip's middle, whose flow fails the check
+  // on fast motion and is then carried by dlib's smaller steps, the error ratchets the lip
+  // upwards cycle after cycle; it also loses the lids' texture on a blink (the price is
+  // slightly smaller blinks). Not the lip corners and the lower lip's points beside them,
+  // which on a real face fold as they stretch, nor the jaw line. One pyramid level: the
+  // starting point is close.
   void flow_from_key_frame(Flow& r, const std::vector<uchar>& status) const {
     if (key_pyr.empty() || key_lm.size() != r.flow.size()) return;
     const double iod = std::max(1e-3, inter_ocular(r.flow));
@@ -276,7 +279,11 @@ struct Tracker::Impl {
     cv::calcOpticalFlowPyrLK(r.pyr, key_pyr, to, back, back_st, err, win, 1, kTerm, cv::OPTFLOW_USE_INITIAL_FLOW);
     for (size_t k = 0; k < idx.size(); ++k) {
       cv::Point2f& p = r.flow[idx[k]];
-      if (st[k] && back_st[k] && norm(back[k] - from[k]) < opt.fb_limit * iod && norm(to[k] - p) < 0.1 * iod) p = to[k];
+      const double fb = norm(back[k] - from[k]);
+      if (st[k] && back_st[k] && fb < opt.fb_limit * iod && norm(to[k] - p) < 0.1 * iod) {
+        p = to[k];
+        r.fb[idx[k]] = float(fb);
+      }
     }
   }
 

@@ -37,7 +37,9 @@ struct TrackOptions {
   OneEuroParams smoothing{2.0, 1.5, 1.0};
   // The cutoff of the whole video's smoothing: above the rate of speech's motion (syllables
   // at 3-6 a second move the jaw and lips at up to about 4 Hz), below the frame rate's half.
-  double video_cutoff_hz = 6.0;
+  // Run forwards and backwards, the filter's gain is the square of its own: with the cutoff
+  // at 1.5 times 4 Hz it took a tenth off the jaw's motion there, at twice it a few percent.
+  double video_cutoff_hz = 8.0;
   double curve_correction = 0.5;  // drift correction: weight of the landmark curve over the flow point
   // Fusion of each landmark's flow with dlib's landmark. The flow is sub-pixel while the
   // texture holds, dlib is off by several pixels in ways that follow the expression and the

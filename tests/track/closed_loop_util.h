@@ -17,7 +17,10 @@
 #include <vector>
 
 #include "fap/fap.h"
+#include "feri/track/encode.h"
+#include "feri/track/track.h"
 #include "render/data_paths.h"
+#include "render/deform.h"
 #include "tests/track/track_test_util.h"
 
 namespace track_test {
@@ -41,17 +44,52 @@ fap::Stream loop_stream(const char* name, int n, Fill fill) {
 }
 
 // Renders `s` on the default face with `feri render` in `d`, tracks the video with
-// `feri track --neutral-frame 0` into `back`. The tests remove `d` when they pass, unless
-// FERI_TEST_KEEP is set (to look at the video, the FAP files and `feri dump` of them).
-inline void render_and_track(const fap::Stream& s, const fs::path& d, fap::Stream& back) {
+// `feri track --neutral-frame 0` (and `track_args`) into `back`. The tests remove `d` when
+// they pass, unless FERI_TEST_KEEP is set (to look at the video, the FAP files and `feri dump` of them).
+inline void render_and_track(const fap::Stream& s, const fs::path& d, fap::Stream& back, const std::string& track_args = "") {
   fs::create_directories(d);
   std::ofstream(d / "in.fap") << fap::write_string(s);
   CmdResult r = run("render " + (d / "in.fap").string() + " -o " + (d / "face.mp4").string());
   ASSERT_EQ(r.status, 0) << "feri render failed: " << r.output;
-  r = run("track " + (d / "face.mp4").string() + " --neutral-frame 0 -q -o " + (d / "out.fap").string());
+  r = run("track " + (d / "face.mp4").string() + " --neutral-frame 0 -q " + track_args + " -o " + (d / "out.fap").string());
   ASSERT_EQ(r.status, 0) << r.output;
   back = fap::read_stream((d / "out.fap").string());
   ASSERT_EQ(back.frames.size(), s.frames.size());
+}
+
+// The renderer's own landmark vertices (render::Deformer) in each frame of `s` on the
+// default face, in the video's pixels: where a perfect tracker would find dlib's landmarks.
+inline std::vector<std::vector<cv::Point2f>> renderer_landmarks(const RendererFace& rf, const fap::Stream& s) {
+  const feri::render::Deformer dfm(rf.face);
+  std::vector<std::vector<cv::Point2f>> out;
+  for (const fap::Frame& f0 : s.frames) {
+    fap::Frame f = f0;
+    for (int k = 3; k <= fap::kNumFaps; ++k)
+      if (!f.has(k)) f.set(k, 0);
+    const auto v = dfm.deform(f);
+    std::vector<cv::Point2f>& lm = out.emplace_back();
+    for (int i : rf.vertex) lm.push_back(v[size_t(i)]);
+  }
+  return out;
+}
+
+// Those vertices encoded as the tracker encodes its landmarks (neutral frame 0): what the
+// tracker reads with perfect landmarks, apart from the picture.
+inline fap::Stream encode_renderer_landmarks(const fap::Stream& s) {
+  const RendererFace rf = renderer_face();
+  feri::Track t;
+  t.rate = {25, 1};
+  t.size = {rf.face.photo.width, rf.face.photo.height};
+  for (auto& lm : renderer_landmarks(rf, s)) {
+    feri::TrackedFrame tf;
+    tf.found = true;
+    tf.landmarks = std::move(lm);
+    t.frames.push_back(std::move(tf));
+  }
+  const feri::Encoded enc = feri::encode_track(t, 0);
+  fap::Stream back = s;
+  for (size_t i = 0; i < s.frames.size(); ++i) back.frames[i] = enc.frames[i];
+  return back;
 }
 
 inline bool closed_loop_available(std::string& why) {

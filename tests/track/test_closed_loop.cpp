@@ -127,29 +127,6 @@ fap::Stream second_loop_stream() {
 }
 const int kSecondLoopFaps[] = {3, 4, 51, 5, 52, 8, 55, 9, 56, 10, 57, 11, 58, 15, 21, 22, 35, 36, 37, 38, 61, 62, 63, 64};
 
-// `s` on the default face: the renderer's own landmark vertices (render::Deformer), encoded
-// as the tracker encodes its landmarks (neutral frame 0).
-fap::Stream encode_renderer_landmarks(const fap::Stream& s) {
-  const auto [face, vertex] = renderer_face();
-  const feri::render::Deformer dfm(face);
-  feri::Track t;
-  t.rate = {25, 1};
-  t.size = {face.photo.width, face.photo.height};
-  for (const fap::Frame& f0 : s.frames) {
-    fap::Frame f = f0;
-    for (int k = 3; k <= fap::kNumFaps; ++k)
-      if (!f.has(k)) f.set(k, 0);
-    const auto out = dfm.deform(f);
-    feri::TrackedFrame tf;
-    tf.found = true;
-    for (int v : vertex) tf.landmarks.push_back(out[size_t(v)]);
-    t.frames.push_back(tf);
-  }
-  const feri::Encoded enc = feri::encode_track(t, 0);
-  fap::Stream back = s;
-  for (size_t i = 0; i < s.frames.size(); ++i) back.frames[i] = enc.frames[i];
-  return back;
-}
 }  // namespace
 
 // The renderer's own landmark vertices, encoded as the tracker encodes its landmarks: what

@@ -7,7 +7,10 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "fap/fap.h"
 #include "tests/track/closed_loop_util.h"
@@ -51,21 +54,21 @@ void speech_loop(double hz, std::span<const Bar> bars) {
 // The bars: the RMS at 1.3-1.6 times what is reached, under 0.6 of a zero tracker's error;
 // the slopes a little under what is reached. Where the tracker falls short the bar names
 // the share of the zero tracker's error it is held to instead, as a regression guard:
-//  - The lower lip's middle (5, 52), whose flow drifts as the lip deforms fast under its
-//    window and which dlib follows only in part; at 4 Hz the outer one reads worse than
-//    zeros would.
+//  - The lower lip's middle at 4 Hz (5, 52): the renderer moves its vertex alone, a
+//    narrow dent in the lip's edge that the tracker reads at a third of its size
+//    (TrackerFollowsTheRenderersLipsAt4Hz); the outer one's error is near a zero tracker's.
 //  - The upper lids (19, 20: 3.1/3.2 are the mean of two lid landmarks of which the
 //    renderer moves one fully and the other only through the spline, so they fall short at
 //    slow rates too: geometry, not speed).
 //  - The upper lip's middle (4, 51) and, at 4 Hz, the corners read only part of their motion.
 TEST(ClosedLoopSpeech, At2Hz) {
-  const Bar bars[] = {{3, 25, 0.85},              // open_jaw
+  const Bar bars[] = {{3, 20, 0.88},              // open_jaw
                       {6, 30, 0.75},              // stretch_l_cornerlip
                       {7, 35, 0.75},              // stretch_r_cornerlip
                       {53, 35, 0.75},             // stretch_l_cornerlip_o
                       {54, 25, 0.75},             // stretch_r_cornerlip_o
-                      {5, 80, 0.5, 0.8, 0.8},     // raise_b_midlip (shortfall)
-                      {52, 100, 0.45, 0.7, 1.0},  // raise_b_midlip_o (shortfall)
+                      {5, 58, 0.58},              // raise_b_midlip
+                      {52, 46, 0.62},             // raise_b_midlip_o
                       {4, 48, 0.5},               // lower_t_midlip
                       {51, 35, 0.6},              // lower_t_midlip_o
                       {19, 100, 0.4},             // close_t_l_eyelid
@@ -74,16 +77,83 @@ TEST(ClosedLoopSpeech, At2Hz) {
 }
 
 TEST(ClosedLoopSpeech, At4Hz) {
-  const Bar bars[] = {{3, 40, 0.78},              // open_jaw
+  const Bar bars[] = {{3, 24, 0.88},              // open_jaw
                       {6, 45, 0.6},               // stretch_l_cornerlip
                       {7, 60, 0.5, 0.8, 0.8},     // stretch_r_cornerlip (shortfall)
                       {53, 55, 0.6, 0.9, 0.7},    // stretch_l_cornerlip_o (shortfall)
                       {54, 48, 0.7},              // stretch_r_cornerlip_o
-                      {5, 90, 0.5, 0.7, 0.9},     // raise_b_midlip (shortfall)
-                      {52, 190, 0.25, 0.3, 2.0},  // raise_b_midlip_o (shortfall: worse than zeros)
+                      {5, 80, 0.48, 0.8, 0.8},    // raise_b_midlip (shortfall)
+                      {52, 120, 0.33, 0.6, 1.2},  // raise_b_midlip_o (shortfall)
                       {4, 48, 0.45},              // lower_t_midlip
                       {51, 40, 0.55},             // lower_t_midlip_o
                       {19, 130, 0.3, 0.9, 0.8},   // close_t_l_eyelid (shortfall)
                       {20, 130, 0.3, 0.9, 0.8}};  // close_t_r_eyelid (shortfall)
   speech_loop(4, bars);
+}
+
+// The two halves of the loop apart (issue 20): does the renderer show the motion, and does
+// the tracker read what the renderer shows? First the renderer's own landmark vertices
+// encoded as the tracker encodes its landmarks: what a tracker with perfect landmarks reads.
+TEST(ClosedLoopSpeech, RendererLandmarksEncodeBackAt4Hz) {
+  if (!feri::data::find(feri::data::Item::DlibLandmarks)) GTEST_SKIP() << "dlib's shape predictor is absent (default face)";
+  const fap::Stream s = speech_stream(4);
+  const fap::Stream back = encode_renderer_landmarks(s);
+  std::vector<Bar> bars;
+  for (int k : {3, 6, 7, 53, 54, 5, 52, 4, 51}) bars.push_back({k, 10, 0.95, 0.99});
+  expect_recovered(s, back, bars, "renderer landmarks 4 Hz");
+}
+
+// Then the tracker against those vertices: each moving lip landmark's motion from the
+// neutral frame, in pixels, as `feri track --curves` reads it and as the renderer moved it,
+// held to what is reached. The lower lip's middle (57) reads its jaw-borne motion nearly
+// whole but FAP 52's own part at little more than a third: the renderer moves that vertex
+// alone, so the picture shows a narrow dent at the lip's lower edge that dlib's shape
+// model does not follow and the flow window averages with the skin beside it; the inner
+// lower lip (66), whose edge over the teeth the colour sampler finds, reads it.
+TEST(ClosedLoopSpeech, TrackerFollowsTheRenderersLipsAt4Hz) {
+  if (std::string why; !closed_loop_available(why)) GTEST_SKIP() << why;
+  const fs::path d = temp_dir() / "loop-speech-landmarks";
+  const fap::Stream s = speech_stream(4);
+  fap::Stream back;
+  render_and_track(s, d, back, "--curves " + (d / "curves.json").string());
+  if (HasFatalFailure()) return;
+  const nlohmann::json j = nlohmann::json::parse(std::ifstream(d / "curves.json"));
+  const auto truth = renderer_landmarks(renderer_face(), s);
+  ASSERT_EQ(j["frames"].size(), truth.size());
+  struct Coord {
+    int landmark;
+    bool y;  // the vertical motion, else the horizontal
+    double min_r, min_slope, max_rms;  // the bars; the RMS in pixels
+    double zero_share = kZeroShare;    // as in Bar
+  };
+  // The shortfalls, held as regression guards: the lip corners' stretch (54 x) and the
+  // upper inner lip's middle (62) read part of their motion, and the left corner's height
+  // (54 y) steps off by a few pixels once and stays there.
+  const Coord coords[] = {{8, true, 0.99, 0.92, 0.4},         {48, false, 0.92, 0.75, 3.0},
+                          {54, false, 0.92, 0.65, 3.8, 0.7},  {48, true, 0.94, 0.9, 0.9},
+                          {54, true, 0.5, 0.6, 4.5, 1.6},     {51, true, 0.98, 0.6, 1.0},
+                          {56, true, 0.98, 0.88, 0.7},        {57, true, 0.85, 0.65, 3.1},
+                          {58, true, 0.95, 0.85, 1.2},        {62, true, 0.8, 0.4, 1.9, 1.0},
+                          {65, true, 0.96, 0.9, 1.3},         {66, true, 0.94, 0.88, 1.9},
+                          {67, true, 0.96, 0.9, 1.3}};
+  for (const Coord& c : coords) {
+    std::vector<double> a, b;
+    const nlohmann::json& first = j["frames"][0]["landmarks"][size_t(c.landmark)];
+    for (size_t i = 0; i < truth.size(); ++i) {
+      const nlohmann::json& p = j["frames"][i]["landmarks"][size_t(c.landmark)];
+      const cv::Point2f t = truth[i][size_t(c.landmark)] - truth[0][size_t(c.landmark)];
+      a.push_back(c.y ? t.y : t.x);
+      b.push_back(double(p[c.y ? 1 : 0]) - double(first[c.y ? 1 : 0]));
+    }
+    const Recovery f = recovery(a, b);
+    std::printf("landmark %d %s: r = %.3f, rms = %.2f px (zero tracker %.2f), slope %.2f\n", c.landmark, c.y ? "y" : "x", f.r,
+                f.rms, f.rms_zero, f.slope);
+    const std::string what = "landmark " + std::to_string(c.landmark) + (c.y ? " y" : " x");
+    EXPECT_GE(f.r, c.min_r) << what;
+    EXPECT_GE(f.slope, c.min_slope) << what;
+    EXPECT_LE(f.slope, 1.25) << what;
+    EXPECT_LE(f.rms, c.max_rms) << what;
+    EXPECT_LT(c.max_rms, c.zero_share * f.rms_zero) << what << ": the RMS bar passes a tracker that reads nothing";
+  }
+  if (!HasFailure() && !std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
 }
