@@ -160,6 +160,9 @@ TEST(ClosedLoop, SecondFileHoldsWhatIsReached) {
   // part (the photo's line of contact stretched open) reads as not lip in refine_inner_lips'
   // colours. ClosedLoop.InnerLipsApartFromTheOuterOnes holds what remains when they do not
   // move together. Where the tracker falls short, the bars only guard against a regression:
+  //  - The lower lip's left midpoint (57, and 10 that leans on it), which flows from the
+  //    key frame (Tracker::flow_from_key_frame) and, moving on its own here, reads about
+  //    two thirds of its motion.
   //  - The lower lids (21, 22, about a pixel of motion on this face) and the nostrils (61,
   //    62) read only part of their motion, their errors above 0.6 of a zero tracker's.
   //  - The slopes below 0.75 (the upper lip, the brows' squeeze, the nose): the flow window
@@ -174,8 +177,8 @@ TEST(ClosedLoop, SecondFileHoldsWhatIsReached) {
                       {55, 35, 0.6},               // lower_t_lip_lm_o
                       {9, 39, 0.5},                // lower_t_lip_rm
                       {56, 35, 0.6},               // lower_t_lip_rm_o
-                      {10, 45, 0.65},              // raise_b_lip_lm
-                      {57, 35, 0.75},              // raise_b_lip_lm_o
+                      {10, 58, 0.55, 0.85, 0.75},  // raise_b_lip_lm (shortfall)
+                      {57, 50, 0.58, 0.85},        // raise_b_lip_lm_o
                       {11, 47, 0.7, 0.85},         // raise_b_lip_rm
                       {58, 25, 0.75},              // raise_b_lip_rm_o
                       {15, 12, 0.85},              // shift_jaw
@@ -228,7 +231,7 @@ TEST(ClosedLoop, InnerLipsApartFromTheOuterOnes) {
     fap::Stream back;
     render_and_track(s, d, back);
     if (HasFatalFailure()) return;
-    const Bar bars[] = {{51, 45, 0.55}, {52, 61, 0.6}, {55, 38, 0.55}, {56, 40, 0.6}, {57, 35, 0.75}, {58, 20, 0.85}};
+    const Bar bars[] = {{51, 45, 0.55}, {52, 61, 0.6}, {55, 38, 0.55}, {56, 40, 0.6}, {57, 35, 0.75}, {58, 20, 0.8}};
     expect_recovered(s, back, bars, "outer lips alone");
     // The inner lips, still in the file, follow their bodies partly.
     const std::pair<int, double> still[] = {{4, 45}, {5, 60}, {8, 35}, {9, 50}, {10, 75}, {11, 65}};
@@ -344,8 +347,8 @@ TEST(ClosedLoop, OtherToolsFapFiles) {
   // differential motion in the image.
   const std::map<int, std::pair<double, double>> guards = {
       {3, {0.95, 0.80}}, {4, {0.70, 0.85}}, {5, {0.35, 0.15}}, {6, {0.75, 0.90}}, {7, {0.65, 0.90}},
-      {8, {0.75, 0.80}}, {9, {0.70, 0.70}}, {10, {0.45, 0.20}}, {11, {0.35, 0.15}}, {12, {0.75, 0.90}},
-      {13, {0.70, 1.05}}, {19, {0.85, 0.40}}, {20, {0.80, 0.30}}, {21, {0.90, 0.55}}, {22, {0.95, 0.70}},
+      {8, {0.75, 0.80}}, {9, {0.70, 0.70}}, {10, {0.25, 0.20}}, {11, {0.35, 0.15}}, {12, {0.75, 0.90}},
+      {13, {0.70, 1.05}}, {19, {0.85, 0.40}}, {20, {0.70, 0.30}}, {21, {0.90, 0.55}}, {22, {0.95, 0.70}},
       {31, {0.95, 0.75}}, {32, {0.95, 0.75}}, {33, {0.95, 0.75}}, {34, {0.95, 0.75}}, {37, {0.95, 0.65}},
       {38, {0.95, 0.65}}, {48, {0.55, 1.05}}, {49, {0.85, 0.70}}, {50, {0.95, 0.90}}, {51, {0.90, 0.60}},
       {53, {0.85, 0.75}}, {54, {0.65, 0.95}}, {55, {0.80, 0.60}}, {56, {0.90, 0.60}}, {59, {0.95, 0.85}},
