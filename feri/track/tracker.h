@@ -1,10 +1,10 @@
 // The frame-by-frame tracker: pyramidal Lucas-Kanade flow of the landmarks and of dense
 // points along the seven edge curves, fused with dlib's 68 landmarks
 // (render::LandmarkDetector), which correct the flow's drift; the inner lip points moved to
-// the lips' colour edges (refine_inner_lips); the upper outer lip and the eyelids also flow
-// from the key frame (the frame of the last detection), which carries no drift; the curve
-// points pulled back to the curves derived from the landmarks; a one-euro filter on the
-// landmarks. The face is detected (dlib HOG) on the first frame and again whenever tracking
+// the lips' colour edges (refine_inner_lips); the outer lips between their corners' sides
+// and the eyelids also flow from the key frame (the frame of the last detection), which
+// carries no drift; the curve points pulled back to the curves derived from the landmarks;
+// a one-euro filter on the landmarks. The face is detected (dlib HOG) on the first frame and again whenever tracking
 // is lost; once a second a detection around the tracked face verifies it.
 #pragma once
 
@@ -37,8 +37,8 @@ struct TrackOptions {
   OneEuroParams smoothing{2.0, 1.5, 1.0};
   // The cutoff of the whole video's smoothing: above the rate of speech's motion (syllables
   // at 3-6 a second move the jaw and lips at up to about 4 Hz), below the frame rate's half.
-  // Run forwards and backwards, the filter's gain is the square of its own: with the cutoff
-  // at 1.5 times 4 Hz it took a tenth off the jaw's motion there, at twice it a few percent.
+  // Run forwards and backwards, the filter's gain is the square of its own, so the cutoff
+  // sits at twice the fastest motion it keeps, where that motion keeps nearly its size.
   double video_cutoff_hz = 8.0;
   double curve_correction = 0.5;  // drift correction: weight of the landmark curve over the flow point
   // Fusion of each landmark's flow with dlib's landmark. The flow is sub-pixel while the
