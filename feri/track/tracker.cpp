@@ -74,8 +74,9 @@ struct Tracker::Impl {
   // The points that also flow from the key frame (flow_from_key_frame): the outer lips
   // less their corners and the points beside them, and the eyelids (the eye contours less
   // their corners).
+  static bool lower_lip_middle(size_t i) { return i >= 56 && i <= 58; }  // the middle and its midpoints
   static bool flows_from_key_frame(size_t i) {
-    return (i >= 49 && i <= 53) || (i >= 56 && i <= 58) || (i >= 37 && i <= 47 && i != 39 && i != 42 && i != 45);
+    return (i >= 49 && i <= 53) || lower_lip_middle(i) || (i >= 37 && i <= 47 && i != 39 && i != 42 && i != 45);
   }
 
   // dlib's landmarks in `box` (stable: LandmarkDetector::stable_landmarks), the
@@ -254,13 +255,14 @@ struct Tracker::Impl {
 
   // The outer lips and the eyelids also flow from the key frame, starting where the flow
   // from the previous frame put them: where that flow passes the forward-backward check and
-  // lands within 0.1 IOD, it takes the place of the frame-to-frame flow, and its own check
-  // error that of the frame-to-frame one (whose failure would hand the point to dlib). The
-  // frame-to-frame flow adds a little error at every frame: on real streams it carries the
-  // upper lip away within seconds, and on the lower lip's middle, whose flow fails the check
-  // on fast motion and is then carried by dlib's smaller steps, the error ratchets the lip
-  // upwards cycle after cycle; it also loses the lids' texture on a blink (the price is
-  // slightly smaller blinks). Not the lip corners and the lower lip's points beside them,
+  // lands within 0.1 IOD, it takes the place of the frame-to-frame flow, which adds a little
+  // error at every frame (on real streams it carries the upper lip away within seconds) and
+  // loses the lids' texture on a blink; the price is slightly smaller blinks. On the lower
+  // lip its own check error also takes the place of the frame-to-frame one: that flow fails
+  // the check on fast motion, and the point handed to dlib then moves by dlib's smaller
+  // steps, which ratchets the lip upwards cycle after cycle (the lids and the upper lip keep
+  // the frame-to-frame check, which hands a blink's lids to dlib; without it the upper lip
+  // read real motion worse). Not the lip corners and the lower lip's points beside them,
   // which on a real face fold as they stretch, nor the jaw line. One pyramid level: the
   // starting point is close.
   void flow_from_key_frame(Flow& r, const std::vector<uchar>& status) const {
@@ -282,7 +284,7 @@ struct Tracker::Impl {
       const double fb = norm(back[k] - from[k]);
       if (st[k] && back_st[k] && fb < opt.fb_limit * iod && norm(to[k] - p) < 0.1 * iod) {
         p = to[k];
-        r.fb[idx[k]] = float(fb);
+        if (lower_lip_middle(idx[k])) r.fb[idx[k]] = float(fb);
       }
     }
   }
