@@ -138,6 +138,23 @@ struct Tracker::Impl {
     return {};
   }
 
+  // The lower lid landmarks sit on the lid's edge, where a window centred on them is half
+  // lid and half eye opening, and the eyeball stays while the lid moves: the flow then reads
+  // about half the lid's motion. Their windows sit on the lid instead, shifted half a window
+  // away from the opening (across the line through the outer eye corners): per landmark, the
+  // shift from the point to its window's centre. Not the upper lids: the skin above them is
+  // what a brow raise lifts, and their flow would read the brows.
+  std::vector<cv::Point2f> lid_shifts(const std::vector<cv::Point2f>& l) const {
+    std::vector<cv::Point2f> s(l.size(), cv::Point2f(0, 0));
+    if (l.size() != size_t(render::kNumLandmarks)) return s;
+    const cv::Point2f e = l[45] - l[36];
+    const double len = norm(e);
+    if (len <= 0) return s;
+    const cv::Point2f down = cv::Point2f(-e.y, e.x) * float(0.5 * opt.flow_window / len);
+    for (int i : {40, 41, 46, 47}) s[size_t(i)] = down;
+    return s;
+  }
+
   // Phase 1 of a frame: the flow of the landmarks and curve points from the previous frame.
   struct Flow {
     std::vector<cv::Mat> pyr;
@@ -178,10 +195,11 @@ struct Tracker::Impl {
     auto in_small = [&](size_t i) { return i < nl && in_small_window(i); };
     // Points (landmarks first) from pyramid `a` to `b`, each with its group's window; the
     // results in the points' order.
+    const std::vector<cv::Point2f> shift = lid_shifts(from_lm);
     auto flow = [&](const std::vector<cv::Mat>& a, const std::vector<cv::Mat>& b, const std::vector<cv::Point2f>& pts,
                     std::vector<cv::Point2f>& next, std::vector<uchar>& status) {
       std::vector<cv::Point2f> pts_s, pts_l, next_s, next_l;
-      for (size_t i = 0; i < pts.size(); ++i) (in_small(i) ? pts_s : pts_l).push_back(pts[i]);
+      for (size_t i = 0; i < pts.size(); ++i) (in_small(i) ? pts_s : pts_l).push_back(i < nl ? pts[i] + shift[i] : pts[i]);
       std::vector<uchar> st_s, st_l;
       std::vector<float> err;
       cv::calcOpticalFlowPyrLK(a, b, pts_s, next_s, st_s, err, small, kLevels, kTerm);
@@ -191,6 +209,7 @@ struct Tracker::Impl {
       for (size_t i = 0, j_s = 0, j_l = 0; i < pts.size(); ++i)
         if (in_small(i)) next[i] = next_s[j_s], status[i] = st_s[j_s], ++j_s;
         else next[i] = next_l[j_l], status[i] = st_l[j_l], ++j_l;
+      for (size_t i = 0; i < nl; ++i) next[i] -= shift[i];
     };
     std::vector<cv::Point2f> pts = from_lm, next;
     pts.insert(pts.end(), from_dense.begin(), from_dense.end());
@@ -265,8 +284,10 @@ struct Tracker::Impl {
     const double iod = std::max(1e-3, inter_ocular(r.flow));
     std::vector<size_t> idx;
     std::vector<cv::Point2f> from, to;
+    const std::vector<cv::Point2f> shift = lid_shifts(key_lm);
     for (size_t i = 0; i < r.flow.size(); ++i)
-      if (flows_from_key_frame(i) && status[i]) idx.push_back(i), from.push_back(key_lm[i]), to.push_back(r.flow[i]);
+      if (flows_from_key_frame(i) && status[i])
+        idx.push_back(i), from.push_back(key_lm[i] + shift[i]), to.push_back(r.flow[i] + shift[i]);
     if (idx.empty()) return;
     const cv::Size win(opt.flow_window, opt.flow_window);
     std::vector<uchar> st, back_st;
@@ -276,7 +297,8 @@ struct Tracker::Impl {
     cv::calcOpticalFlowPyrLK(r.pyr, key_pyr, to, back, back_st, err, win, 1, kTerm, cv::OPTFLOW_USE_INITIAL_FLOW);
     for (size_t k = 0; k < idx.size(); ++k) {
       cv::Point2f& p = r.flow[idx[k]];
-      if (st[k] && back_st[k] && norm(back[k] - from[k]) < opt.fb_limit * iod && norm(to[k] - p) < 0.1 * iod) p = to[k];
+      const cv::Point2f q = to[k] - shift[idx[k]];
+      if (st[k] && back_st[k] && norm(back[k] - from[k]) < opt.fb_limit * iod && norm(q - p) < 0.1 * iod) p = q;
     }
   }
 

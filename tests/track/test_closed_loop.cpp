@@ -46,9 +46,9 @@ namespace fs = std::filesystem;
 using feri::data::Item;
 using namespace track_test;
 
-TEST(ClosedLoop, RenderedFapsAreRecovered) {
-  if (std::string why; !closed_loop_available(why)) GTEST_SKIP() << why;
-  const fs::path d = temp_dir() / "loop";
+namespace {
+// The first closed loop's file.
+fap::Stream first_loop_stream() {
   // 4 s at 25 fps: the jaw, the brows, the lip corners and the head move on their own
   // rhythms, at moderate, realistic amplitudes: the jaw up to 500 MNS units (the chin half
   // the mouth-nose distance down, a mouth opened for an "ah"), brows 150 ENS units, lip
@@ -56,7 +56,7 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
   // expression recipe moves them), lip corners raised 250 MNS units (inner 12/13 and outer
   // 59/60 together, on their own rhythm), upper eyelids 250 IRISD units down and up, head
   // yaw 0.15 rad (8.6 degrees) and roll 0.08 rad (4.6 degrees).
-  const fap::Stream s = loop_stream("closed-loop", 100, [](fap::Frame& f, double t, double ramp) {
+  return loop_stream("closed-loop", 100, [](fap::Frame& f, double t, double ramp) {
     f.set(3, std::round(ramp * 500 * (0.5 - 0.5 * std::cos(2 * M_PI * 0.7 * t))));
     for (int b : {31, 32, 33, 34}) f.set(b, std::round(ramp * 150 * std::sin(2 * M_PI * 0.45 * t)));
     for (int c : {6, 7, 53, 54}) f.set(c, std::round(ramp * 120 * std::sin(2 * M_PI * 0.3 * t + 1)));
@@ -65,6 +65,13 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
     f.set(49, std::round(ramp * 15000 * std::sin(2 * M_PI * 0.25 * t)));
     f.set(50, std::round(ramp * 8000 * std::sin(2 * M_PI * 0.35 * t + 2)));
   });
+}
+}  // namespace
+
+TEST(ClosedLoop, RenderedFapsAreRecovered) {
+  if (std::string why; !closed_loop_available(why)) GTEST_SKIP() << why;
+  const fs::path d = temp_dir() / "loop";
+  const fap::Stream s = first_loop_stream();
   fap::Stream back;
   render_and_track(s, d, back);
   if (HasFatalFailure()) return;
@@ -73,8 +80,9 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
   // every one must also correlate at r >= 0.9, and the slope of the recovered series
   // against the original must lie in [min_slope, 1.25], the floors a little under what is
   // reached. The upper lids (19, 20) fall short, the bars only guard against a regression:
-  // the lid landmarks sit behind the glasses' rims, and 3.1/3.2 are the mean of two lid
-  // landmarks of which the renderer moves one fully and the other only through the spline.
+  // their flow windows are half lid and half eye opening, whose eyeball stays while the lid
+  // moves (TrackerOnRenderer.LidsAndBrowsFollowTheMesh), and the brows, raised on their own
+  // rhythm, lift the skin above them.
   // The second loop covers the other observable FAPs, test_closed_loop_speech.cpp the
   // rate of speech.
   const Bar bars[] = {{3, 40, 0.85},               // open_jaw
@@ -92,8 +100,8 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
                       {13, 60, 0.75},              // raise_r_cornerlip
                       {59, 55, 0.8},               // raise_l_cornerlip_o
                       {60, 45, 0.8},               // raise_r_cornerlip_o
-                      {19, 155, 0.3, 0.9, 0.9},    // close_t_l_eyelid (shortfall)
-                      {20, 145, 0.35, 0.9, 0.9}};  // close_t_r_eyelid (shortfall)
+                      {19, 125, 0.4, 0.9, 0.9},    // close_t_l_eyelid (shortfall)
+                      {20, 135, 0.4, 0.9, 0.9}};   // close_t_r_eyelid (shortfall)
   expect_recovered(s, back, bars, "closed loop");
   if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
 }
@@ -154,17 +162,22 @@ fap::Stream encode_renderer_landmarks(const fap::Stream& s) {
 
 // The renderer's own landmark vertices, encoded as the tracker encodes its landmarks: what
 // the tracker reads with perfect landmarks, apart from the picture. Every FAP of the second
-// file is in the geometry; the lower lids read least (3.3/3.4 are the mean of two lid
-// landmarks of which the renderer moves one fully and the other only through the spline).
+// file is in the geometry, the lids too (3.1-3.4 are the mean of two lid landmarks, both of
+// which the renderer moves with the lid: Deformer::carry_mean_landmarks).
 TEST(ClosedLoop, RendererLandmarksEncodeBack) {
   if (!feri::data::find(Item::DlibLandmarks)) GTEST_SKIP() << "dlib's shape predictor is absent (default face)";
   const fap::Stream s = second_loop_stream();
   const fap::Stream back = encode_renderer_landmarks(s);
-  // The geometry gives back every FAP within a few units (bars at 10), the lower lids at
-  // three quarters of their motion.
+  // The geometry gives back every FAP within a few units (bars at 10).
   std::vector<Bar> bars;
-  for (int k : kSecondLoopFaps) bars.push_back(k == 21 || k == 22 ? Bar{k, 40, 0.7, 0.95} : Bar{k, 10, 0.95, 0.99});
+  for (int k : kSecondLoopFaps) bars.push_back(Bar{k, 10, 0.95, 0.99});
   expect_recovered(s, back, bars, "renderer landmarks");
+  // The first file's upper lids and brows, under the head's turn and roll.
+  const fap::Stream s1 = first_loop_stream();
+  const fap::Stream back1 = encode_renderer_landmarks(s1);
+  std::vector<Bar> bars1;
+  for (int k : {19, 20, 31, 32, 33, 34}) bars1.push_back(Bar{k, 15, 0.95, 0.99});
+  expect_recovered(s1, back1, bars1, "renderer landmarks, first file");
 }
 
 // A regression guard on the second file (its bars hold what is reached, a few short of
@@ -183,8 +196,8 @@ TEST(ClosedLoop, SecondFileHoldsWhatIsReached) {
   // part (the photo's line of contact stretched open) reads as not lip in refine_inner_lips'
   // colours. ClosedLoop.InnerLipsApartFromTheOuterOnes holds what remains when they do not
   // move together. Where the tracker falls short, the bars only guard against a regression:
-  //  - The lower lids (21, 22, about a pixel of motion on this face) and the nostrils (61,
-  //    62) read only part of their motion, their errors above 0.6 of a zero tracker's.
+  //  - The nostrils (61, 62) read only part of their motion, their errors above 0.6 of a
+  //    zero tracker's.
   //  - The slopes below 0.75 (the upper lip, the brows' squeeze, the nose): the flow window
   //    averaging a feature with skin beside it that moves less. The nose keeps the 15 px
   //    window because franck's real frames are reproduced better with it.
@@ -202,8 +215,8 @@ TEST(ClosedLoop, SecondFileHoldsWhatIsReached) {
                       {11, 47, 0.7, 0.85},         // raise_b_lip_rm
                       {58, 25, 0.75},              // raise_b_lip_rm_o
                       {15, 12, 0.85},              // shift_jaw
-                      {21, 95, 0.25, 0.85, 1.0},   // close_b_l_eyelid (shortfall)
-                      {22, 85, 0.35, 0.9, 0.9},    // close_b_r_eyelid (shortfall)
+                      {21, 45, 0.6},               // close_b_l_eyelid
+                      {22, 40, 0.65},              // close_b_r_eyelid
                       {35, 25, 0.75},              // raise_l_o_eyebrow
                       {36, 25, 0.75},              // raise_r_o_eyebrow
                       {37, 25, 0.65},              // squeeze_l_eyebrow

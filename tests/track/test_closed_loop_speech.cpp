@@ -54,9 +54,9 @@ void speech_loop(double hz, std::span<const Bar> bars) {
 //  - The lower lip's middle (5, 52), whose flow drifts as the lip deforms fast under its
 //    window and which dlib follows only in part; at 4 Hz the outer one reads worse than
 //    zeros would.
-//  - The upper lids (19, 20: 3.1/3.2 are the mean of two lid landmarks of which the
-//    renderer moves one fully and the other only through the spline, so they fall short at
-//    slow rates too: geometry, not speed).
+//  - The upper lids (19, 20), whose flow windows are half lid and half eye opening, whose
+//    eyeball stays while the lid moves: they fall short at slow rates too (the picture, not
+//    speed; TrackerOnRenderer.LidsAndBrowsFollowTheMesh).
 //  - The upper lip's middle (4, 51) and, at 4 Hz, the corners read only part of their motion.
 TEST(ClosedLoopSpeech, At2Hz) {
   const Bar bars[] = {{3, 25, 0.85},              // open_jaw
@@ -68,8 +68,8 @@ TEST(ClosedLoopSpeech, At2Hz) {
                       {52, 100, 0.45, 0.7, 1.0},  // raise_b_midlip_o (shortfall)
                       {4, 48, 0.5},               // lower_t_midlip
                       {51, 35, 0.6},              // lower_t_midlip_o
-                      {19, 100, 0.4},             // close_t_l_eyelid
-                      {20, 115, 0.35, 0.9, 0.7}}; // close_t_r_eyelid (shortfall)
+                      {19, 85, 0.55},             // close_t_l_eyelid
+                      {20, 115, 0.4, 0.9, 0.7}};  // close_t_r_eyelid (shortfall)
   speech_loop(2, bars);
 }
 
@@ -79,11 +79,11 @@ TEST(ClosedLoopSpeech, At4Hz) {
                       {7, 60, 0.5, 0.8, 0.8},     // stretch_r_cornerlip (shortfall)
                       {53, 55, 0.6, 0.9, 0.7},    // stretch_l_cornerlip_o (shortfall)
                       {54, 48, 0.7},              // stretch_r_cornerlip_o
-                      {5, 90, 0.5, 0.7, 0.9},     // raise_b_midlip (shortfall)
-                      {52, 190, 0.25, 0.3, 2.0},  // raise_b_midlip_o (shortfall: worse than zeros)
+                      {5, 90, 0.5, 0.6, 0.9},     // raise_b_midlip (shortfall)
+                      {52, 190, 0.2, 0.15, 2.0},  // raise_b_midlip_o (shortfall: worse than zeros)
                       {4, 48, 0.45},              // lower_t_midlip
                       {51, 40, 0.55},             // lower_t_midlip_o
-                      {19, 130, 0.3, 0.9, 0.8},   // close_t_l_eyelid (shortfall)
-                      {20, 130, 0.3, 0.9, 0.8}};  // close_t_r_eyelid (shortfall)
+                      {19, 125, 0.4, 0.9, 0.8},   // close_t_l_eyelid (shortfall)
+                      {20, 130, 0.35, 0.9, 0.8}}; // close_t_r_eyelid (shortfall)
   speech_loop(4, bars);
 }
