@@ -111,7 +111,6 @@ Deformer::Deformer(const FaceModel& face) {
   }
 
   hold_canthal_skin(face);
-  carry_mean_landmarks(mesh);
   // The head pivot (MPEG-4 point 7.1, the top of the spine) is not on a frontal photo's
   // mesh: take the point below the eyes' midpoint at the chin's height.
   auto fp = [&](const char* id, cv::Point2f fallback) {
@@ -122,36 +121,6 @@ Deformer::Deformer(const FaceModel& face) {
   cv::Point2f eyes = (fp("3.5", centre) + fp("3.6", centre)) * 0.5f;
   cv::Point2f chin = fp("2.1", centre);
   pivot_ = {eyes.x, chin.y};
-}
-
-// A FAP's point that stands for the mean of landmarks (the eyelid middles, as the tracker
-// reads them: spec/landmark-feature-points.tsv) carries in full those of its landmarks that
-// are passive vertices: through the spline alone they move short of the middle, and the lid
-// the landmarks outline would move less than the FAP asks. Each stays passive (the spline's
-// answer to the other FAPs, a brow raise, is kept) and gets, per unit of the FAP, what its
-// spline row leaves of the middle's motion.
-void Deformer::carry_mean_landmarks(const Mesh& mesh) {
-  const MeshTemplate& tmpl = mesh_template();
-  if (tmpl.vertices.size() != rest_.size()) return;
-  std::vector<int> row_of(rest_.size(), -1), column_of(rest_.size(), -1);
-  for (size_t i = 0; i < passive_.size(); ++i) row_of[size_t(passive_[i])] = int(i);
-  for (size_t a = 0; a < control_.size(); ++a) column_of[size_t(control_[a])] = int(a);
-  const size_t n = control_.size();
-  for (int k = 3; k <= fap::kNumFaps; ++k) {
-    if (moves_[k].empty()) continue;
-    const Move own = moves_[k].front();
-    for (int l : tmpl.vertices[size_t(own.vertex)].landmark_mean) {
-      int v = -1;
-      for (size_t i = 0; i < mesh.vertices.size() && v < 0; ++i)
-        if (mesh.vertices[i].landmark == l) v = int(i);
-      if (v < 0 || row_of[size_t(v)] < 0) continue;
-      const float* row = &spline_[size_t(row_of[size_t(v)]) * n];
-      float x = own.dx, y = own.dy;
-      for (const Move& m : moves_[k])
-        if (column_of[size_t(m.vertex)] >= 0) x -= row[column_of[size_t(m.vertex)]] * m.dx, y -= row[column_of[size_t(m.vertex)]] * m.dy;
-      carried_[k].push_back({v, x, y});
-    }
-  }
 }
 
 // The brows lift the skin above the eyes, not the skin at the eye corners' level, which the
@@ -213,11 +182,6 @@ void Deformer::deform(const fap::Frame& f, std::vector<cv::Point2f>& out) const 
     constexpr float kStill = 1.f / 64;
     if (std::fabs(x) < kStill && std::fabs(y) < kStill) x = y = 0;
     disp[size_t(passive_[i])] = {x, y};
-  }
-  for (int k = 3; k <= fap::kNumFaps; ++k) {
-    const float v = float(f.value(k));
-    if (v == 0) continue;
-    for (const Move& mv : carried_[k]) disp[size_t(mv.vertex)] += cv::Point2f(mv.dx * v, mv.dy * v);
   }
   for (size_t i = 0; i < nv; ++i) out[i] += disp[i];
 

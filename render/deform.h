@@ -46,14 +46,12 @@ class Deformer {
     float dx, dy;  // image pixels per FAP value unit
   };
   std::vector<Move> moves_[fap::kNumFaps + 1];
-  std::vector<Move> carried_[fap::kNumFaps + 1];  // passive vertices, added after the spline (carry_mean_landmarks)
   std::vector<int> control_, passive_;  // vertex indices
   std::vector<float> head_weight_;      // per vertex: 1 on the face, fading to 0 at the border
   std::vector<float> spline_;           // passive x control, row-major
   cv::Point2f pivot_;
 
   void hold_canthal_skin(const FaceModel& face);  // after the spline and the head weights
-  void carry_mean_landmarks(const Mesh& mesh);     // after hold_canthal_skin
 };
 
 }  // namespace feri::render

@@ -80,9 +80,11 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
   // every one must also correlate at r >= 0.9, and the slope of the recovered series
   // against the original must lie in [min_slope, 1.25], the floors a little under what is
   // reached. The upper lids (19, 20) fall short, the bars only guard against a regression:
-  // their flow windows are half lid and half eye opening, whose eyeball stays while the lid
-  // moves (TrackerOnRenderer.LidsAndBrowsFollowTheMesh), and the brows, raised on their own
-  // rhythm, lift the skin above them.
+  // the renderer moves 3.1/3.2's two lid landmarks about 0.8 of the FAP (one fully, the
+  // other through the spline: RendererLandmarksEncodeBack), their flow windows are half lid
+  // and half eye opening, whose eyeball stays while the lid moves
+  // (TrackerOnRenderer.LidsAndBrowsFollowTheMesh), and the brows, raised on their own rhythm,
+  // lift the skin above them.
   // The second loop covers the other observable FAPs, test_closed_loop_speech.cpp the
   // rate of speech.
   const Bar bars[] = {{3, 40, 0.85},               // open_jaw
@@ -100,8 +102,8 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
                       {13, 60, 0.75},              // raise_r_cornerlip
                       {59, 55, 0.8},               // raise_l_cornerlip_o
                       {60, 45, 0.8},               // raise_r_cornerlip_o
-                      {19, 125, 0.4, 0.9, 0.9},    // close_t_l_eyelid (shortfall)
-                      {20, 135, 0.4, 0.9, 0.9}};   // close_t_r_eyelid (shortfall)
+                      {19, 155, 0.3, 0.9, 0.9},    // close_t_l_eyelid (shortfall)
+                      {20, 145, 0.35, 0.9, 0.9}};  // close_t_r_eyelid (shortfall)
   expect_recovered(s, back, bars, "closed loop");
   if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
 }
@@ -139,21 +141,22 @@ const int kSecondLoopFaps[] = {3, 4, 51, 5, 52, 8, 55, 9, 56, 10, 57, 11, 58, 15
 
 // The renderer's own landmark vertices, encoded as the tracker encodes its landmarks: what
 // the tracker reads with perfect landmarks, apart from the picture. Every FAP of the second
-// file is in the geometry, the lids too (3.1-3.4 are the mean of two lid landmarks, both of
-// which the renderer moves with the lid: Deformer::carry_mean_landmarks).
+// file is in the geometry; the lids read least (3.1-3.4 are the mean of two lid landmarks
+// of which the renderer moves one fully and the other only through the spline).
 TEST(ClosedLoop, RendererLandmarksEncodeBack) {
   if (!feri::data::find(Item::DlibLandmarks)) GTEST_SKIP() << "dlib's shape predictor is absent (default face)";
   const fap::Stream s = second_loop_stream();
   const fap::Stream back = encode_renderer_landmarks(s);
-  // The geometry gives back every FAP within a few units (bars at 10).
+  // The geometry gives back every FAP within a few units (bars at 10), the lids at about
+  // three quarters of their motion.
   std::vector<Bar> bars;
-  for (int k : kSecondLoopFaps) bars.push_back(Bar{k, 10, 0.95, 0.99});
+  for (int k : kSecondLoopFaps) bars.push_back(k == 21 || k == 22 ? Bar{k, 40, 0.7, 0.95} : Bar{k, 10, 0.95, 0.99});
   expect_recovered(s, back, bars, "renderer landmarks");
   // The first file's upper lids and brows, under the head's turn and roll.
   const fap::Stream s1 = first_loop_stream();
   const fap::Stream back1 = encode_renderer_landmarks(s1);
   std::vector<Bar> bars1;
-  for (int k : {19, 20, 31, 32, 33, 34}) bars1.push_back(Bar{k, 15, 0.95, 0.99});
+  for (int k : {19, 20, 31, 32, 33, 34}) bars1.push_back(k == 19 || k == 20 ? Bar{k, 48, 0.75, 0.99} : Bar{k, 15, 0.95, 0.99});
   expect_recovered(s1, back1, bars1, "renderer landmarks, first file");
 }
 
@@ -195,8 +198,8 @@ TEST(ClosedLoop, SecondFileHoldsWhatIsReached) {
                       {11, 47, 0.7, 0.85},         // raise_b_lip_rm
                       {58, 25, 0.75},              // raise_b_lip_rm_o
                       {15, 12, 0.85},              // shift_jaw
-                      {21, 45, 0.6},               // close_b_l_eyelid
-                      {22, 40, 0.65},              // close_b_r_eyelid
+                      {21, 56, 0.55},              // close_b_l_eyelid
+                      {22, 54, 0.6},               // close_b_r_eyelid
                       {35, 25, 0.75},              // raise_l_o_eyebrow
                       {36, 25, 0.75},              // raise_r_o_eyebrow
                       {37, 25, 0.65},              // squeeze_l_eyebrow
@@ -356,18 +359,16 @@ TEST(ClosedLoop, OtherToolsFapFiles) {
   // the files (regression guards). The lower outer lip (52, 57, 58) has none: the flow
   // loses it on a lip pulled down fast (it drifts, and dlib's landmark follows only part of
   // the motion), down to r near 0. The lower inner lip (5, 10, 11) reads less than half its
-  // motion, the upper lids about half. The inner lip corners (6, 7, 12, 13) are lost on
-  // xface's joy as the jaw opens (the inner corner's flow drifts inwards; a small change
-  // of the eyes' picture, the lids moved the FAP's distance, sets it off). Head pitch reads
-  // least of the pose: a nod is little differential motion in the image.
+  // motion, the upper lids about half. Head pitch reads least of the pose: a nod is little
+  // differential motion in the image.
   const std::map<int, std::pair<double, double>> guards = {
-      {3, {0.95, 0.80}}, {4, {0.70, 0.85}}, {5, {0.35, 0.15}}, {6, {0.45, 0.80}}, {7, {0.05, 0.15}},
-      {8, {0.75, 0.80}}, {9, {0.70, 0.70}}, {10, {0.25, 0.20}}, {11, {0.35, 0.15}}, {12, {0.65, 0.80}},
-      {13, {0.05, 0.05}}, {19, {0.75, 0.40}}, {20, {0.80, 0.30}}, {21, {0.90, 0.55}}, {22, {0.95, 0.70}},
-      {31, {0.95, 0.75}}, {32, {0.95, 0.75}}, {33, {0.95, 0.75}}, {34, {0.95, 0.75}}, {37, {0.95, 0.65}},
-      {38, {0.95, 0.65}}, {48, {0.55, 1.05}}, {49, {0.85, 0.60}}, {50, {0.95, 0.90}}, {51, {0.90, 0.60}},
-      {53, {0.75, 0.75}}, {54, {0.65, 0.95}}, {55, {0.80, 0.60}}, {56, {0.90, 0.60}}, {59, {0.95, 0.85}},
-      {60, {0.75, 0.70}}};
+      {3, {0.95, 0.90}}, {4, {0.70, 0.90}}, {5, {0.35, 0.15}}, {6, {0.80, 0.95}}, {7, {0.65, 0.95}},
+      {8, {0.75, 0.85}}, {9, {0.70, 0.70}}, {10, {0.25, 0.20}}, {11, {0.40, 0.20}}, {12, {0.75, 0.95}},
+      {13, {0.70, 1.10}}, {19, {0.85, 0.45}}, {20, {0.80, 0.35}}, {21, {0.90, 0.90}}, {22, {0.90, 0.90}},
+      {31, {0.95, 0.75}}, {32, {0.95, 0.75}}, {33, {0.95, 0.80}}, {34, {0.95, 0.80}}, {37, {0.95, 0.65}},
+      {38, {0.95, 0.70}}, {48, {0.55, 1.10}}, {49, {0.85, 0.75}}, {50, {0.95, 0.95}}, {51, {0.95, 0.65}},
+      {53, {0.85, 0.80}}, {54, {0.65, 1.00}}, {55, {0.80, 0.65}}, {56, {0.90, 0.65}}, {59, {0.95, 0.90}},
+      {60, {0.75, 0.75}}};
   for (const auto& [k, v] : got) {
     double least_r = 1, least_slope = 10;
     for (const Recovery& f : v) least_r = std::min(least_r, f.r), least_slope = std::min(least_slope, f.slope);
