@@ -93,6 +93,17 @@ constexpr int kRecentre = 2;          // single-box passes before it
 
 }  // namespace
 
+cv::Rect face_box(std::span<const cv::Point2f> l) {
+  if (l.size() != size_t(kNumLandmarks)) throw std::invalid_argument("face_box: expected the 68 landmarks");
+  cv::Point2f right, left;  // the eyes' centres (iBUG 36-41 and 42-47)
+  for (int i = 0; i < 6; ++i) right += l[size_t(36 + i)] / 6.0f, left += l[size_t(42 + i)] / 6.0f;
+  const cv::Point2f across = left - right, down(-across.y, across.x);
+  const double side = kBoxSide * std::hypot(double(across.x), double(across.y));
+  const cv::Point2f centre = (right + left) * 0.5f + float(kBoxCentreY) * down;
+  const long x = std::lround(centre.x - side / 2), y = std::lround(centre.y - side / 2), s = std::lround(side);
+  return {int(x), int(y), int(s), int(s)};
+}
+
 std::vector<cv::Point2f> LandmarkDetector::stable_landmarks(const cv::Mat& bgr, const cv::Rect& box) const {
   std::vector<cv::Point2f> L = landmarks(bgr, box);
   const MeshTemplate& tm = mesh_template();

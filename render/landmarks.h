@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <memory>
 #include <opencv2/core.hpp>
+#include <span>
 #include <vector>
 
 #include "render/face_model.h"  // kNumLandmarks, image_to_face()
@@ -15,6 +16,11 @@ struct DetectedFace {
   cv::Rect box;          // image pixels
   double score = 0;      // detector confidence
 };
+
+// The box HOG puts around a frontal face with these 68 landmarks (image pixels): where
+// landmarks() and stable_landmarks() can start when the face's landmarks are already
+// known, without a detection.
+cv::Rect face_box(std::span<const cv::Point2f> landmarks);
 
 class LandmarkDetector {
  public:

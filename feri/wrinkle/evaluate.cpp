@@ -61,24 +61,12 @@ double masked_l1(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask) {
   return n == 0 ? 0 : cv::norm(a, b, cv::NORM_L1, mask) / n;
 }
 
-namespace {
-// dlib's landmarks of the largest face (empty when none is found).
-std::vector<cv::Point2f> dlib_landmarks(const render::LandmarkDetector& detector, const cv::Mat& bgr) {
-  const std::vector<render::DetectedFace> faces = detector.detect(bgr);
-  if (faces.empty()) return {};
-  return detector.stable_landmarks(bgr, faces[0].box);
-}
-}  // namespace
-
 RenderAlignment align_to_render(const render::LandmarkDetector& detector, const cv::Mat& real, const cv::Mat& render,
-                                const Similarity& fallback) {
+                                std::span<const cv::Point2f> real_known, std::span<const cv::Point2f> render_known) {
   RenderAlignment a;
-  a.similarity = fallback;
-  std::vector<cv::Point2f> lr = dlib_landmarks(detector, real), lg = dlib_landmarks(detector, render);
-  if (lr.empty() || lr.size() != lg.size()) return a;
-  a.similarity = fit_similarity(lr, lg, rigid_landmarks());
-  a.real = std::move(lr);
-  a.render = std::move(lg);
+  a.real = detector.stable_landmarks(real, render::face_box(real_known));
+  a.render = detector.stable_landmarks(render, render::face_box(render_known));
+  a.similarity = fit_similarity(a.real, a.render, rigid_landmarks());
   return a;
 }
 
@@ -222,9 +210,8 @@ Evaluation evaluate(const std::string& video, std::shared_ptr<const WrinkleModel
     }
     deformer.deform(g, d);
     comp.render(d, g, geo);
-    // Aligned to the render; when dlib misses a face, by the tracked landmarks to the mesh's.
-    const RenderAlignment a =
-        align_to_render(detector, img, geo, fit_similarity(tf.landmarks, landmarks_of(face.mesh, d), rigid_landmarks()));
+    // dlib's landmarks on both, started from the tracked ones and the mesh's.
+    const RenderAlignment a = align_to_render(detector, img, geo, tf.landmarks, landmarks_of(face.mesh, d));
     if (extractor) oracle_ratio(*extractor, *model, o.ratios, img, tf, nlm, a.similarity.matrix(), d, ratio);
     wrinkled.render(d, g, wr);
     Compared c = compare(a, img, geo, wr, mesh_curves(face.mesh, d));

@@ -10,6 +10,7 @@
 #include <functional>
 #include <memory>
 #include <opencv2/core.hpp>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -31,21 +32,24 @@ double masked_psnr(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask);
 // Mean absolute difference over the mask's pixels (0 for an empty mask).
 double masked_l1(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask);
 
-// A real frame aligned to its render: the similarity of the rigid landmarks, dlib on both
-// (the fallback when dlib finds no face in one of them, and then no landmarks).
+// A real frame aligned to its render: the similarity of the rigid landmarks, dlib on both.
+// dlib's landmarks start from boxes around landmarks already known (the tracker's in the
+// real frame, the mesh's in the render) instead of from the face detector's: the stable
+// landmarks (LandmarkDetector::stable_landmarks) follow the face, not the box, so the box
+// needs only to be about right, and the detection, a full-frame search, is saved.
 struct RenderAlignment {
   render::Similarity similarity;
   std::vector<cv::Point2f> real, render;  // dlib's landmarks of each
 };
 RenderAlignment align_to_render(const render::LandmarkDetector& detector, const cv::Mat& real, const cv::Mat& render,
-                                const render::Similarity& fallback);
+                                std::span<const cv::Point2f> real_known, std::span<const cv::Point2f> render_known);
 
 // One frame's scores. Luminance 0..255 throughout. The face region is inside the render's
 // face outline, the wrinkle region that minus the brows, eyes, nose and mouth.
 struct FrameScore {
   int64_t frame = 0;
   // Mean distance of the 68 landmarks, real (aligned) to rendered, in % of the rendered
-  // inter-ocular distance; NaN when dlib finds no face in one of the two.
+  // inter-ocular distance; NaN when there are no landmarks.
   double landmarks = 0;
   double face_ssim = 0, face_psnr = 0, face_l1 = 0;  // the render with the wrinkles, face region
   double ssim_geometry = 0, ssim_wrinkles = 0, psnr_geometry = 0, psnr_wrinkles = 0;  // wrinkle region

@@ -83,8 +83,7 @@ VideoTrainResult train_from_video(const std::string& video, const render::Landma
         deformer.deform(shown, mesh);
         comp.render(mesh, shown, render);
         const cv::Matx23d to_render =
-            align_to_render(detector, img, render, fit_similarity(tf.landmarks, landmarks_of(face.mesh, mesh), rigid_landmarks()))
-                .similarity.matrix();
+            align_to_render(detector, img, render, tf.landmarks, landmarks_of(face.mesh, mesh)).similarity.matrix();
         const cv::Matx23d back = invert(to_render);
         for (cv::Point2f& p : mesh) p = apply(back, p);
         trainer.add(img, to_render, tf.curves, mesh, g);
