@@ -39,6 +39,8 @@ WrinkleTrainer::WrinkleTrainer(const cv::Mat& ref_bgr, const CurvePoints& ref_cu
     for (int x = 0; x < W.cols; ++x)
       if (W.at<uchar>(y, x)) pixels_.push_back(y * W.cols + x);
   if (pixels_.empty()) throw std::invalid_argument("wrinkle model: the reference frame's wrinkle region is empty");
+  for (int fap : o.ignored_faps)
+    if (fap < 1 || fap > kFapDims) throw std::invalid_argument("wrinkle model: no FAP " + std::to_string(fap) + " to leave out");
 }
 
 void WrinkleTrainer::add(const cv::Mat& bgr, const cv::Matx23d& to_ref, const CurvePoints& curves,
@@ -85,6 +87,7 @@ WrinkleModel WrinkleTrainer::finish(const std::function<void(int, int)>& progres
   // Targets: the training FERIs' coefficients.
   const Eigen::MatrixXf coeffs = (pca.basis.transpose() * (data.colwise() - pca.mean)).transpose();  // n x k
   m.norm = FapNormaliser::fit(x_);
+  for (int fap : opt_.ignored_faps) m.norm.inv_std[size_t(fap - 1)] = 0;  // as for a constant input: not used
   Eigen::MatrixXf X(n, kFapDims);
   for (Eigen::Index j = 0; j < n; ++j) {
     float row[kFapDims];

@@ -28,6 +28,11 @@ struct TrainOptions {
   // frame where the render puts the skin, including the texture's shift that the
   // deformation does not follow (model alignment "render").
   bool render_mesh = false;
+  // FAPs left out of the SVR's inputs, where the tracked values vary a lot for reasons that
+  // move nothing in the wrinkle region, yet as a part of the RBF distance make frames look
+  // like neighbours that are not: the eyelids (19-22), mostly blinks, and the wrinkle region
+  // leaves the eyes out; shift_jaw (15), mostly the head's turn read in the jaw line.
+  std::vector<int> ignored_faps{15, 19, 20, 21, 22};
 };
 
 class WrinkleTrainer {

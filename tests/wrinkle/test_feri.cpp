@@ -438,6 +438,14 @@ TEST_F(SyntheticPerformer, PredictedFeriMatchesTruthOnHeldOutFaps) {
   cv::Mat a = run.model.predict_ratio(f.faps), b = back.predict_ratio(f.faps);
   EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0.0);
 
+  // The eyelids are no input (TrainOptions::ignored_faps): a blink leaves the wrinkles as
+  // they are, while the brows, an input, change them.
+  SynthFrame blink = f, brows = f;
+  for (int k = 19; k <= 22; ++k) blink.faps.set(k, 900);
+  brows.faps.set(31, 0);
+  EXPECT_EQ(cv::norm(a, run.model.predict_ratio(blink.faps), cv::NORM_INF), 0.0);
+  EXPECT_GT(cv::norm(a, run.model.predict_ratio(brows.faps), cv::NORM_INF), 0.01);
+
   // The layer in the render path: a geometry-only render times the layer approaches the
   // true shaded render in the wrinkle region.
   auto shared = std::make_shared<const WrinkleModel>(std::move(run.model));
