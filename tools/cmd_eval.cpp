@@ -26,7 +26,7 @@ namespace {
 
 struct EvalArgs {
   std::string video, name, model, frames = "950:", images, table, plot, oracle;
-  double sigma = 1.0;
+  double sigma = WrinkleOptions{}.sigma;
   int every = 1, image_count = 4;
   bool quiet = false, progress = false, mean_only = false, neutral_pose = false;
 };
@@ -165,7 +165,7 @@ Action setup_eval(CLI::App& app) {
   app.add_option("--model", a->model, "Wrinkle model from `feri train` on this video, or default (franck.mp4's, `feri render --feri default`)");
   app.add_option("--frames", a->frames, "Held-out frames FIRST:END, END exclusive (default 950:)");
   app.add_option("--every", a->every, "Evaluate every Nth frame (default 1)")->check(CLI::Range(1, 100000));
-  app.add_option("--feri-sigma", a->sigma, "Gaussian smoothing of the ratio image, canonical pixels (default 1)")
+  app.add_option("--feri-sigma", a->sigma, "Gaussian smoothing of the ratio image, canonical pixels (default 0.5)")
       ->check(CLI::Range(0.0, 50.0));
   app.add_option("--images", a->images, "Write side-by-side PNGs (real | geometry | wrinkles) as PREFIX_<frame>.png");
   app.add_option("--table", a->table, "Write every frame's scores and their means (TSV, or JSON when it ends in .json)");

@@ -58,7 +58,7 @@ void add_render_options(CLI::App& app, RenderArgs& a, bool command_line) {
   app.add_option("--contact-every", a.contact_every, "N for --contact-sheet (default 10)")->check(CLI::Range(1, 100000));
   app.add_option("--threads", a.threads, "Warp threads (0: all cores)");
   app.add_option("--feri", a.feri, "Wrinkle model from `feri train`, or 'default' (franck.mp4, trained once and cached)");
-  app.add_option("--feri-sigma", a.feri_sigma, "Gaussian smoothing of the wrinkle ratio image, canonical pixels (default 1)")
+  app.add_option("--feri-sigma", a.feri_sigma, "Gaussian smoothing of the wrinkle ratio image, canonical pixels (default 0.5)")
       ->check(CLI::Range(0.0, 50.0));
   if (command_line) {
     app.add_flag("--progress", a.progress, "Show the progress bar even when standard error is not a terminal");

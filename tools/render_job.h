@@ -20,7 +20,7 @@ struct RenderArgs {
   int crf = 18, contact_every = 10, threads = 0;
   bool quiet = false, progress = false;
   std::string feri;  // wrinkle model file or "default"
-  double feri_sigma = 1.0;
+  double feri_sigma = 0.5;  // WrinkleOptions::sigma
 };
 
 // Every render option. command_line: also the FAP file, -o, --face, --photo, --progress and

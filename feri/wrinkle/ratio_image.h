@@ -60,7 +60,7 @@ struct RatioOptions {
   // The low-pass applied to both luminances before they are shrunk into the canonical frame,
   // canonical pixels: beyond anti-aliasing, it takes out the texture's finest grain, which
   // the renderer's or the camera's resampling changes from frame to frame (R is smoothed by
-  // about 1 canonical pixel where it is used: WrinkleOptions::sigma).
+  // WrinkleOptions::sigma where it is used).
   double prefilter = 1.0;
 };
 

@@ -26,7 +26,10 @@
 namespace feri {
 
 struct WrinkleOptions {
-  double sigma = 1.0;     // Gaussian smoothing of R, canonical pixels (0: none)
+  // Gaussian smoothing of R, canonical pixels (0: none). Half a pixel: the creases are a
+  // pixel or two wide in the canonical frame, and more smoothing takes from the wrinkle
+  // region's SSIM on held-out frames more than it takes out of the prediction's noise.
+  double sigma = 0.5;
   float strength = 1.0f;  // R^strength (1: as learnt)
   bool mean_only = false;  // ablation: the mean FERI for every frame (no SVR), for evaluation
   // Threads per apply(), the caller's included (0: hardware concurrency). 1 by default: on

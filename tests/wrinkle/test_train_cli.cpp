@@ -315,6 +315,6 @@ TEST_F(TrainCli, WrinklesShowOnRaisedBrows) {
   const EvalScores e = eval_scores(out());
   // Guards a little below what is reached on held-out frames (figures in the commit message).
   EXPECT_LT(e.landmarks, 5.0) << out();
-  EXPECT_GE(e.ssim_wrinkles - e.ssim_geometry, 0.012) << out();
-  EXPECT_GE(e.better, 0.85 * e.frames) << out();
+  EXPECT_GE(e.ssim_wrinkles - e.ssim_geometry, 0.017) << out();
+  EXPECT_GE(e.better, 0.9 * e.frames) << out();
 }
