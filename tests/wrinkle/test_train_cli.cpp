@@ -298,8 +298,8 @@ TEST_F(TrainCli, DefaultModelIsTrainedOnFirstUseAndCached) {
   // Guards a little below what the self-reenactment reaches (the figures are in the commit
   // that set them); the landmark distance is mostly the tracker's head-rotation error.
   EXPECT_LT(e.landmarks, 6.5) << out();
-  EXPECT_GE(e.ssim_wrinkles - e.ssim_geometry, 0.015) << out();
-  EXPECT_GE(e.better, 0.75 * e.frames) << out();
+  EXPECT_GE(e.ssim_wrinkles - e.ssim_geometry, 0.025) << out();
+  EXPECT_GE(e.better, 0.9 * e.frames) << out();
 }
 
 // Raised brows (forehead lines): cap12_edit.mp4's own model on its held-out frames.
