@@ -65,7 +65,14 @@ AtomicOutput::AtomicOutput(std::string path) : path_(std::move(path)) {
   namespace fs = std::filesystem;
   fs::path p(path_);
   std::error_code ec;
-  if (fs::is_directory(p, ec)) throw Failure(path_ + ": is a directory, expected an output file name");
+  const fs::file_status st = fs::status(p, ec);
+  if (fs::is_directory(st)) throw Failure(path_ + ": is a directory, expected an output file name");
+  if (fs::exists(st) && !fs::is_regular_file(st)) {
+    direct_ = true;
+    file_ = std::fopen(path_.c_str(), "wb");
+    if (!file_) throw Failure(path_ + ": cannot write: " + std::strerror(errno));
+    return;
+  }
   fs::path dir = p.parent_path().empty() ? fs::path(".") : p.parent_path();
   if (!fs::is_directory(dir, ec)) throw Failure(path_ + ": cannot write: folder " + dir.string() + " does not exist");
   temp_ = (dir / ("." + p.stem().string() + ".part" + std::to_string(getpid()) + p.extension().string())).string();
@@ -103,6 +110,15 @@ AtomicOutput::~AtomicOutput() {
 void AtomicOutput::commit() {
   if (file_ == stdout) {
     if (std::fflush(stdout) != 0) throw Failure("cannot write to standard output: " + std::string(std::strerror(errno)));
+    committed_ = true;
+    return;
+  }
+  if (direct_) {
+    const bool bad = !file_ || std::fflush(file_) != 0 || std::ferror(file_);
+    const int e = errno;
+    if (file_) std::fclose(file_);
+    file_ = nullptr;
+    if (bad) throw Failure(path_ + ": write failed: " + std::strerror(e));
     committed_ = true;
     return;
   }

@@ -1,7 +1,9 @@
 // Output files that appear only when complete: written to an unnamed temporary file in the
 // target's folder (O_TMPFILE; a hidden ".NAME.partPID" file where the file system lacks it)
 // and given the target's name on commit(). An error, an exception, an interrupt (SIGINT,
-// SIGTERM) and, with O_TMPFILE, even SIGKILL leave no file behind.
+// SIGTERM) and, with O_TMPFILE, even SIGKILL leave no file behind. A target that exists and
+// is not a regular file (/dev/null, a named pipe, /dev/stdout) is written directly: renaming
+// over it would replace the device or the pipe with a regular file.
 #pragma once
 
 #include <cstdio>
@@ -28,7 +30,7 @@ class AtomicOutput {
  private:
   std::string path_, temp_;
   std::FILE* file_ = nullptr;
-  bool committed_ = false, unnamed_ = false;
+  bool committed_ = false, unnamed_ = false, direct_ = false;
 };
 
 }  // namespace feri::tools

@@ -4,6 +4,7 @@
 
 #include <signal.h>
 #include <sys/stat.h>
+#include <sys/sysmacros.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -11,6 +12,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -65,6 +67,32 @@ TEST(Outputs, AnErrorNamesTheOutputNotItsTemporaryFile) {
   EXPECT_NE(r.out.find(out.string() + ": sound track"), std::string::npos) << r.out;
   EXPECT_EQ(r.out.find(".part"), std::string::npos) << r.out;
   for (const auto& e : fs::directory_iterator(s.dir)) EXPECT_EQ(e.path().filename(), "a.fap") << "left behind: " << e.path();
+}
+
+// An output that exists and is not a regular file is written, not replaced: `-o /dev/null`
+// run as root once turned /dev/null into a regular file that later readers read back.
+TEST(Outputs, ADeviceOrAPipeIsWrittenNotReplaced) {
+  const ScratchDir s("feri-outputs-device");
+  const std::string convert = std::string(FERI_BIN) + " convert " + q(write_fap(s.dir / "a.fap", 10)) + " -o ";
+  ASSERT_TRUE(ok(sh(convert + q(s.dir / "file.fap"))));
+  ASSERT_GT(fs::file_size(s.dir / "file.fap"), 0u);
+  // A named pipe, read by cat into a file: it gets the same bytes and stays a pipe.
+  const fs::path fifo = s.dir / "pipe.fap";
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  const Result r = sh("timeout 60 cat " + q(fifo) + " > " + q(s.dir / "read.fap") + " & " + convert + q(fifo) + "; wait");
+  EXPECT_TRUE(ok(r)) << r.out;
+  EXPECT_TRUE(fs::is_fifo(fifo));
+  auto slurp = [](const fs::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  EXPECT_EQ(slurp(s.dir / "read.fap"), slurp(s.dir / "file.fap"));
+  // A character device (a null device of its own, which needs root to make).
+  const fs::path null = s.dir / "null";
+  if (mknod(null.c_str(), S_IFCHR | 0666, makedev(1, 3)) != 0) GTEST_SKIP() << "mknod needs root: the device case is not run";
+  const Result n = sh(convert + q(null));
+  EXPECT_TRUE(ok(n)) << n.out;
+  EXPECT_TRUE(fs::is_character_file(null));
 }
 
 TEST(Outputs, ARenderKilledWithSigkillLeavesNoFile) {
