@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "fap/fap.h"
+#include "feri/wrinkle/wrinkle_layer.h"
 #include "render/face_model.h"
 #include "render/landmarks.h"
 
@@ -20,7 +21,7 @@ struct RenderArgs {
   int crf = 18, contact_every = 10, threads = 0;
   bool quiet = false, progress = false;
   std::string feri;  // wrinkle model file or "default"
-  double feri_sigma = 0.5;  // WrinkleOptions::sigma
+  double feri_sigma = WrinkleOptions{}.sigma;
 };
 
 // Every render option. command_line: also the FAP file, -o, --face, --photo, --progress and

@@ -32,7 +32,6 @@ struct TrackFapsOptions {
 // Frames [first, end) of a video.
 struct FrameRange {
   int64_t first = 0, end = 0;
-  bool operator==(const FrameRange&) const = default;
 };
 
 struct TrackedFaps {
