@@ -57,11 +57,17 @@ void speech_loop(double hz, std::span<const Bar> bars) {
 //  - The lower lip's middle at 4 Hz (5, 52): the renderer moves its vertex alone, a
 //    narrow dent in the lip's edge that the tracker reads at a third of its size
 //    (TrackerFollowsTheRenderersLipsAt4Hz); the outer one's error is near a zero tracker's.
+//    The inner one (5) follows it: encoding moves each inner lip point most of the way to
+//    where its outer counterpart's motion puts it (move_towards_lip_bodies).
 //  - The upper lids (19, 20): the renderer moves 3.1/3.2's two lid landmarks about 0.8 of
 //    the FAP, and their flow windows are half lid and half eye opening, whose eyeball stays
 //    while the lid moves: they fall short at slow rates too (geometry and the picture, not
 //    speed; TrackerOnRenderer.LidsAndBrowsFollowTheMesh).
-//  - The upper lip's middle (4, 51) and, at 4 Hz, the corners read only part of their motion.
+//  - The upper lip's middle (4, 51) reads only part of its motion: the dent lies between
+//    the lip's peaks (8.9, 8.10, landmarks 50 and 52), which no FAP moves.
+//  - At 4 Hz the corners read only part of theirs: the left corner's flow (54) slips off
+//    the corner and stays off, inside dlib's tolerance (flowing the corners from the key
+//    frame too keeps it on, but reads real motion worse: RoundTripReal).
 TEST(ClosedLoopSpeech, At2Hz) {
   const Bar bars[] = {{3, 20, 0.88},              // open_jaw
                       {6, 30, 0.75},              // stretch_l_cornerlip
@@ -109,7 +115,8 @@ TEST(ClosedLoopSpeech, RendererLandmarksEncodeBackAt4Hz) {
 // held to what is reached. The lower lip's middle (57) reads its jaw-borne motion nearly
 // whole but FAP 52's own part at little more than a third: the renderer moves that vertex
 // alone, so the picture shows a narrow dent at the lip's lower edge that dlib's shape
-// model does not follow and the flow window averages with the skin beside it; the inner
+// model does not follow; the point's flow fails the forward-backward check on it and
+// moves as dlib's landmark does (without that hand-over it reads nothing). The inner
 // lower lip (66), whose edge over the teeth the colour sampler finds, reads it.
 TEST(ClosedLoopSpeech, TrackerFollowsTheRenderersLipsAt4Hz) {
   if (std::string why; !closed_loop_available(why)) GTEST_SKIP() << why;
