@@ -9,6 +9,7 @@
 #include "feri/track/edge_curves.h"
 #include "feri/track/inner_lips.h"
 #include "feri/track/landmark_geometry.h"
+#include "feri/track/lid_windows.h"
 
 namespace feri {
 
@@ -24,6 +25,12 @@ const cv::TermCriteria kTerm(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20
 // The landmarks whose flow uses TrackOptions::flow_window (brows, lids, lips); the jaw
 // line, the eye corners and the nose use kWin.
 bool in_small_window(size_t i) { return i >= 17 && !is_rigid(i); }
+// How far (inter-ocular distances) an upper lid's flow from the key frame may land from the
+// frame-to-frame flow's point and still replace it: the skin in its window stretches and
+// folds as the brows move, and across a large brow motion the flow from the key frame can
+// lock on the wrong fold (and pass the forward-backward check there).
+constexpr double kUpperLidKeyGate = 0.03;
+
 }  // namespace
 
 int flow_window_of(size_t i, const TrackOptions& o) {
@@ -55,6 +62,9 @@ struct Tracker::Impl {
   // on (flow_from_key_frame).
   std::vector<cv::Mat> key_pyr;
   std::vector<cv::Point2f> key_lm;
+  // Per landmark, the height of its flow window's texture above it in the key frame
+  // (lid_window_heights; zero but for the upper lids).
+  std::vector<float> key_height;
   int64_t frame = 0, since_verify = 0, since_predict = 0;
   int64_t detections = 0, predictions = 0;
 
@@ -140,23 +150,6 @@ struct Tracker::Impl {
     return {};
   }
 
-  // The lower lid landmarks sit on the lid's edge, where a window centred on them is half
-  // lid and half eye opening, and the eyeball stays while the lid moves: the flow then reads
-  // about half the lid's motion. Their windows sit on the lid instead, shifted half a window
-  // away from the opening (across the line through the outer eye corners): per landmark, the
-  // shift from the point to its window's centre. Not the upper lids: the skin above them is
-  // what a brow raise lifts, and their flow would read the brows.
-  std::vector<cv::Point2f> lid_shifts(const std::vector<cv::Point2f>& l) const {
-    std::vector<cv::Point2f> s(l.size(), cv::Point2f(0, 0));
-    if (l.size() != size_t(render::kNumLandmarks)) return s;
-    const cv::Point2f e = l[45] - l[36];
-    const double len = norm(e);
-    if (len <= 0) return s;
-    const cv::Point2f down = cv::Point2f(-e.y, e.x) * float(0.5 * opt.flow_window / len);
-    for (int i : {40, 41, 46, 47}) s[size_t(i)] = down;
-    return s;
-  }
-
   // Phase 1 of a frame: the flow of the landmarks and curve points from the previous frame.
   struct Flow {
     std::vector<cv::Mat> pyr;
@@ -197,7 +190,7 @@ struct Tracker::Impl {
     auto in_small = [&](size_t i) { return i < nl && in_small_window(i); };
     // Points (landmarks first) from pyramid `a` to `b`, each with its group's window; the
     // results in the points' order.
-    const std::vector<cv::Point2f> shift = lid_shifts(from_lm);
+    const std::vector<cv::Point2f> shift = lid_window_shifts(from_lm, opt.flow_window);
     auto flow = [&](const std::vector<cv::Mat>& a, const std::vector<cv::Mat>& b, const std::vector<cv::Point2f>& pts,
                     std::vector<cv::Point2f>& next, std::vector<uchar>& status) {
       std::vector<cv::Point2f> pts_s, pts_l, next_s, next_l;
@@ -237,6 +230,10 @@ struct Tracker::Impl {
       for (size_t i = 0; i < nl; ++i)
         if (status[i] && bst[i]) r.fb[i] = float(norm(back[i] - from_lm[i]));
     }
+    // The upper lids' windows less what the brows lifted them by (lid_windows.h), after the
+    // check, which compares the windows' own flow.
+    const std::vector<cv::Point2f> lift = brow_lifts(from_lm, r.flow, status, key_height, opt.flow_window);
+    for (size_t i = 0; i < nl; ++i) r.flow[i] -= lift[i];
     flow_from_key_frame(r, status);
     r.dense.assign(next.begin() + long(nl), next.end());
     r.dense_ok.assign(status.begin() + long(nl), status.end());
@@ -274,7 +271,7 @@ struct Tracker::Impl {
 
   // The outer lips and the eyelids also flow from the key frame, starting where the flow
   // from the previous frame put them: where that flow passes the forward-backward check and
-  // lands within 0.1 IOD, it takes the place of the frame-to-frame flow, which adds a little
+  // lands within 0.1 IOD (the upper lids: kUpperLidKeyGate), it takes the place of the frame-to-frame flow, which adds a little
   // error at every frame (on real streams it carries the upper lip away within seconds) and
   // loses the lids' texture on a blink; the price is slightly smaller blinks. On the lower
   // lip its own check error also takes the place of the frame-to-frame one: that flow fails
@@ -289,10 +286,11 @@ struct Tracker::Impl {
     const double iod = std::max(1e-3, inter_ocular(r.flow));
     std::vector<size_t> idx;
     std::vector<cv::Point2f> from, to;
-    const std::vector<cv::Point2f> shift = lid_shifts(key_lm);
+    const std::vector<cv::Point2f> shift = lid_window_shifts(key_lm, opt.flow_window);
+    const std::vector<cv::Point2f> lift = brow_lifts(key_lm, r.flow, status, key_height, opt.flow_window);
     for (size_t i = 0; i < r.flow.size(); ++i)
       if (flows_from_key_frame(i) && status[i])
-        idx.push_back(i), from.push_back(key_lm[i] + shift[i]), to.push_back(r.flow[i] + shift[i]);
+        idx.push_back(i), from.push_back(key_lm[i] + shift[i]), to.push_back(r.flow[i] + shift[i] + lift[i]);
     if (idx.empty()) return;
     const cv::Size win(opt.flow_window, opt.flow_window);
     std::vector<uchar> st, back_st;
@@ -302,9 +300,10 @@ struct Tracker::Impl {
     cv::calcOpticalFlowPyrLK(r.pyr, key_pyr, to, back, back_st, err, win, 1, kTerm, cv::OPTFLOW_USE_INITIAL_FLOW);
     for (size_t k = 0; k < idx.size(); ++k) {
       cv::Point2f& p = r.flow[idx[k]];
-      const cv::Point2f q = to[k] - shift[idx[k]];
+      const cv::Point2f q = to[k] - shift[idx[k]] - lift[idx[k]];
       const double fb = norm(back[k] - from[k]);
-      if (st[k] && back_st[k] && fb < opt.fb_limit * iod && norm(q - p) < 0.1 * iod) {
+      const double gate = is_upper_lid(idx[k]) ? kUpperLidKeyGate : 0.1;
+      if (st[k] && back_st[k] && fb < opt.fb_limit * iod && norm(q - p) < gate * iod) {
         p = q;
         if (lower_lip_middle(idx[k])) r.fb[idx[k]] = float(fb);
       }
@@ -373,6 +372,7 @@ struct Tracker::Impl {
       }
       key_pyr = f.pyr;
       key_lm = lm;
+      key_height = lid_window_heights(f.pyr[0], lm, opt.flow_window);
     }
     out.found = true;
     out.unsmoothed = lm;

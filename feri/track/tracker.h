@@ -3,7 +3,8 @@
 // (render::LandmarkDetector), which correct the flow's drift; the inner lip points moved to
 // the lips' colour edges (refine_inner_lips); the outer lips between their corners' sides
 // and the eyelids also flow from the key frame (the frame of the last detection), which
-// carries no drift, the lower lids' windows on the lid rather than across its edge; the curve
+// carries no drift, the lids' windows on the lid rather than across its edge, the upper lids'
+// less the brows' lift (lid_windows.h); the curve
 // points pulled back to the curves derived from the landmarks; a one-euro filter on the
 // landmarks. The face is detected (dlib HOG) on the first frame and again whenever tracking
 // is lost; once a second a detection around the tracked face verifies it.
