@@ -79,12 +79,11 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
   // the tracker makes on this file and under 0.6 of a zero tracker's (closed_loop_util.h);
   // every one must also correlate at r >= 0.9, and the slope of the recovered series
   // against the original must lie in [min_slope, 1.25], the floors a little under what is
-  // reached. The upper lids (19, 20) fall short, the bars only guard against a regression:
-  // the renderer moves 3.1/3.2's two lid landmarks about 0.8 of the FAP (one fully, the
-  // other through the spline: RendererLandmarksEncodeBack), their flow windows are half lid
-  // and half eye opening, whose eyeball stays while the lid moves
+  // reached. The upper lids (19, 20) fall short of a slope of 1: the renderer moves
+  // 3.1/3.2's two lid landmarks about 0.8 of the FAP (one fully, the other through the
+  // spline: RendererLandmarksEncodeBack), the tracker reads 0.8-1 of that
   // (TrackerOnRenderer.LidsAndBrowsFollowTheMesh), and the brows, raised on their own rhythm,
-  // lift the skin above them.
+  // lift the skin in the lids' flow windows by a little more than the tracker takes off.
   // The second loop covers the other observable FAPs, test_closed_loop_speech.cpp the
   // rate of speech.
   const Bar bars[] = {{3, 40, 0.85},               // open_jaw
@@ -102,8 +101,8 @@ TEST(ClosedLoop, RenderedFapsAreRecovered) {
                       {13, 60, 0.75},              // raise_r_cornerlip
                       {59, 55, 0.8},               // raise_l_cornerlip_o
                       {60, 45, 0.8},               // raise_r_cornerlip_o
-                      {19, 155, 0.3, 0.9, 0.9},    // close_t_l_eyelid (shortfall)
-                      {20, 145, 0.35, 0.9, 0.9}};  // close_t_r_eyelid (shortfall)
+                      {19, 90, 0.6},               // close_t_l_eyelid
+                      {20, 95, 0.55}};             // close_t_r_eyelid
   expect_recovered(s, back, bars, "closed loop");
   if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
 }
@@ -359,12 +358,12 @@ TEST(ClosedLoop, OtherToolsFapFiles) {
   // the files (regression guards). The lower outer lip (52, 57, 58) has none: the flow
   // loses it on a lip pulled down fast (it drifts, and dlib's landmark follows only part of
   // the motion), down to r near 0. The lower inner lip (5, 10, 11) reads less than half its
-  // motion, the upper lids about half. Head pitch reads least of the pose: a nod is little
+  // motion, the upper lids about two thirds. Head pitch reads least of the pose: a nod is little
   // differential motion in the image.
   const std::map<int, std::pair<double, double>> guards = {
       {3, {0.95, 0.90}}, {4, {0.70, 0.90}}, {5, {0.35, 0.15}}, {6, {0.80, 0.95}}, {7, {0.65, 0.95}},
       {8, {0.75, 0.85}}, {9, {0.70, 0.70}}, {10, {0.25, 0.20}}, {11, {0.40, 0.20}}, {12, {0.75, 0.95}},
-      {13, {0.70, 1.10}}, {19, {0.85, 0.45}}, {20, {0.80, 0.35}}, {21, {0.90, 0.90}}, {22, {0.90, 0.90}},
+      {13, {0.70, 1.10}}, {19, {0.92, 0.60}}, {20, {0.88, 0.52}}, {21, {0.90, 0.90}}, {22, {0.90, 0.90}},
       {31, {0.95, 0.75}}, {32, {0.95, 0.75}}, {33, {0.95, 0.80}}, {34, {0.95, 0.80}}, {37, {0.95, 0.65}},
       {38, {0.95, 0.70}}, {48, {0.55, 1.10}}, {49, {0.85, 0.75}}, {50, {0.95, 0.95}}, {51, {0.95, 0.65}},
       {53, {0.85, 0.80}}, {54, {0.65, 1.00}}, {55, {0.80, 0.65}}, {56, {0.90, 0.65}}, {59, {0.95, 0.90}},

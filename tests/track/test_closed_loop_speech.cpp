@@ -57,10 +57,9 @@ void speech_loop(double hz, std::span<const Bar> bars) {
 //  - The lower lip's middle at 4 Hz (5, 52): the renderer moves its vertex alone, a
 //    narrow dent in the lip's edge that the tracker reads at a third of its size
 //    (TrackerFollowsTheRenderersLipsAt4Hz); the outer one's error is near a zero tracker's.
-//  - The upper lids (19, 20): the renderer moves 3.1/3.2's two lid landmarks about 0.8 of
-//    the FAP, and their flow windows are half lid and half eye opening, whose eyeball stays
-//    while the lid moves: they fall short at slow rates too (geometry and the picture, not
-//    speed; TrackerOnRenderer.LidsAndBrowsFollowTheMesh).
+//  - The upper lids (19, 20) read about 0.7 of their motion: the renderer moves 3.1/3.2's two
+//    lid landmarks about 0.8 of the FAP, and the tracker reads 0.8-1 of that, at slow rates
+//    too (geometry and the picture, not speed; TrackerOnRenderer.LidsAndBrowsFollowTheMesh).
 //  - The upper lip's middle (4, 51) and, at 4 Hz, the corners read only part of their motion.
 TEST(ClosedLoopSpeech, At2Hz) {
   const Bar bars[] = {{3, 20, 0.88},              // open_jaw
@@ -72,8 +71,8 @@ TEST(ClosedLoopSpeech, At2Hz) {
                       {52, 46, 0.62},             // raise_b_midlip_o
                       {4, 48, 0.5},               // lower_t_midlip
                       {51, 35, 0.6},              // lower_t_midlip_o
-                      {19, 100, 0.4},             // close_t_l_eyelid
-                      {20, 115, 0.4, 0.9, 0.7}};  // close_t_r_eyelid (shortfall)
+                      {19, 65, 0.65},             // close_t_l_eyelid
+                      {20, 80, 0.6}};             // close_t_r_eyelid
   speech_loop(2, bars);
 }
 
@@ -87,8 +86,8 @@ TEST(ClosedLoopSpeech, At4Hz) {
                       {52, 120, 0.33, 0.15, 1.2}, // raise_b_midlip_o (shortfall)
                       {4, 48, 0.45},              // lower_t_midlip
                       {51, 40, 0.55},             // lower_t_midlip_o
-                      {19, 130, 0.3, 0.9, 0.8},   // close_t_l_eyelid (shortfall)
-                      {20, 130, 0.35, 0.9, 0.8}}; // close_t_r_eyelid (shortfall)
+                      {19, 98, 0.6},              // close_t_l_eyelid
+                      {20, 92, 0.58}};            // close_t_r_eyelid
   speech_loop(4, bars);
 }
 

@@ -49,12 +49,10 @@ TEST(TrackerOnRenderer, LidsAndBrowsFollowTheMesh) {
   const feri::render::Deformer deformer(face);
   feri::render::Animation animation({face});
   const feri::render::LandmarkDetector detector;
-  // Shortfalls, guarded here: the upper lids' windows are half lid and half eye opening,
-  // whose eyeball stays while the lid moves, so they read about half the lid's motion (the
-  // lower lids' windows sit on the lid: Tracker's lid_shifts; the upper lids' cannot, the
-  // skin above them moves with the brows). The brows' flow averages the brow with skin
-  // beside it that the spline moves less.
-  const Want wants[] = {{19, 250, 0.45}, {20, 250, 0.45}, {21, 150, 0.7}, {22, 150, 0.7},
+  // Shortfalls, guarded here: the lids' windows sit on the lid (lid_windows.h), whose skin
+  // there the spline moves a little less than the lid's edge. The brows' flow averages the
+  // brow with skin beside it that the spline moves less.
+  const Want wants[] = {{19, 250, 0.75}, {20, 250, 0.75}, {21, 150, 0.7}, {22, 150, 0.7},
                         {31, 150, 0.7},  {33, 150, 0.85}, {35, 150, 0.8}, {37, 80, 0.75}};
   for (const Want& w : wants) {
     const fap::FapInfo& info = fap::fap_info(w.fap);
