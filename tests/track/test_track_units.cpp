@@ -29,6 +29,7 @@
 #include "feri/track/head_pose.h"
 #include "feri/track/inner_lips.h"
 #include "feri/track/landmark_map.h"
+#include "feri/track/lid_windows.h"
 #include "feri/track/neutral_frame.h"
 #include "feri/track/output.h"
 #include "feri/track/track.h"
@@ -202,6 +203,48 @@ std::vector<cv::Point2f> sample_face() {
   return lm;
 }
 }  // namespace
+
+// The lids' flow windows (lid_windows.h): half a window off the eye opening, and the upper
+// lids' windows less their share of the brows' motion relative to the eye corners.
+TEST(LidWindows, UpperLidWindowsLoseTheBrowsLift) {
+  std::vector<cv::Point2f> a = sample_face();
+  for (int i = 17; i <= 26; ++i) a[size_t(i)].y = 100;  // flat brows
+  const int window = 9;
+  const std::vector<cv::Point2f> shift = feri::lid_window_shifts(a, window);
+  for (int i : {37, 38, 43, 44}) EXPECT_NEAR(shift[size_t(i)].y, -4.5, 1e-4) << i;
+  for (int i : {40, 41, 46, 47}) EXPECT_NEAR(shift[size_t(i)].y, 4.5, 1e-4) << i;
+  EXPECT_EQ(shift[30], cv::Point2f(0, 0));
+
+  // The face moves 2 px right and 1 down, the brows 6 px up besides: each upper lid's
+  // window rises by its height over its distance below the brow of the 6 px.
+  std::vector<cv::Point2f> b = a;
+  for (cv::Point2f& p : b) p += cv::Point2f(2, 1);
+  for (int i = 17; i <= 26; ++i) b[size_t(i)].y -= 6;
+  std::vector<float> heights(68, 0.f);
+  for (int i : {37, 38, 43, 44}) heights[size_t(i)] = 4;
+  const std::vector<cv::Point2f> lift = feri::brow_lifts(a, b, {}, heights, window);
+  for (int i = 0; i < 68; ++i) {
+    const bool upper = i == 37 || i == 38 || i == 43 || i == 44;
+    EXPECT_NEAR(lift[size_t(i)].x, 0, 1e-4) << i;
+    EXPECT_NEAR(lift[size_t(i)].y, upper ? -6 * 4 / (a[size_t(i)].y - 100) : 0, 1e-4) << i;
+  }
+  // No lift where a brow point beside the lid did not track (37 lies between brows 18 and 19).
+  std::vector<uchar> ok(68, 1);
+  ok[18] = 0;
+  EXPECT_EQ(feri::brow_lifts(a, b, ok, heights, window)[37], cv::Point2f(0, 0));
+  EXPECT_NE(feri::brow_lifts(a, b, ok, heights, window)[44], cv::Point2f(0, 0));
+
+  // A window's height is where its picture's slope is: at an edge a few pixels above lid 37
+  // (bright above row 114, dark from it), half a window on flat skin.
+  cv::Mat grey(300, 300, CV_8U, cv::Scalar(200));
+  const float flat = feri::lid_window_heights(grey, a, window)[37];
+  EXPECT_FLOAT_EQ(flat, 4.5f);
+  grey.rowRange(114, 300).setTo(50);
+  const float h = feri::lid_window_heights(grey, a, window)[37];
+  EXPECT_GT(h, a[37].y - 114.5f);
+  EXPECT_LT(h, a[37].y - 113.f);
+  EXPECT_EQ(feri::lid_window_heights(grey, a, window)[30], 0.f);
+}
 
 TEST(Geometry, SimilarityFitRecoversAKnownTransform) {
   auto src = sample_face();
