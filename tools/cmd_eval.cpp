@@ -27,6 +27,7 @@ namespace {
 struct EvalArgs {
   std::string video, name, model, frames = "950:", images, table, plot, oracle;
   double sigma = WrinkleOptions{}.sigma;
+  double pose_tolerance = EvalOptions{}.pose_tolerance;
   int every = 1, image_count = 4;
   bool quiet = false, progress = false, mean_only = false, neutral_pose = false;
 };
@@ -95,6 +96,7 @@ int run_eval(const EvalArgs& a) {
   o.wrinkles.mean_only = a.mean_only;
   o.samples = a.image_count;
   o.pose = !a.neutral_pose;
+  o.pose_tolerance = a.pose_tolerance;
   o.ratios = a.oracle == "real" ? EvalRatios::Real : a.oracle == "projected" ? EvalRatios::Projected : EvalRatios::Predicted;
   std::optional<render::LandmarkDetector> detector;
   try {
@@ -178,6 +180,9 @@ Action setup_eval(CLI::App& app) {
   app.add_option("--plot", a->plot, "Write the scores over the frames as a PNG picture");
   app.add_option("--oracle", a->oracle, "Ablation: the wrinkled render gets the real frame's own FERI (real) or its projection on the model's components (projected) instead of the prediction")
       ->check(CLI::IsMember({"real", "projected"}));
+  app.add_option("--pose-tolerance", a->pose_tolerance,
+                 "The tracking's tolerance on the landmarks the head pose rests on (as feri track --pose-tolerance)")
+      ->check(CLI::Range(0.0, 1.0));
   app.add_flag("--neutral-pose", a->neutral_pose, "Render every frame in the neutral pose (no head rotation FAPs)");
   app.add_option("--image-count", a->image_count, "How many side-by-side images (default 4)")->check(CLI::Range(0, 1000));
   app.add_flag("--mean-only", a->mean_only, "Ablation: apply the mean FERI to every frame (no SVR prediction)");

@@ -23,7 +23,8 @@ struct TrackArgs {
   std::string video, output, neutral = "auto", curves, debug, name;
   int64_t max_frames = -1;
   int landmark_interval = TrackOptions{}.landmark_interval, batch = TrackOptions{}.batch;
-  double flow_weight = TrackOptions{}.flow_weight, dlib_tolerance = TrackOptions{}.dlib_tolerance;
+  double flow_weight = TrackOptions{}.flow_weight, dlib_tolerance = TrackOptions{}.dlib_tolerance,
+         pose_tolerance = TrackOptions{}.pose_tolerance;
   bool no_smooth = false, quiet = false, progress = false;
 };
 
@@ -67,6 +68,7 @@ int run_track(const TrackArgs& a) {
   t.batch = std::max(1, a.batch);
   t.flow_weight = a.flow_weight;
   t.dlib_tolerance = a.dlib_tolerance;
+  t.pose_tolerance = a.pose_tolerance;
   t.max_frames = a.max_frames;
   ProgressBar bar(a.progress || (!a.quiet && isatty(2)));
   t.progress = [&](int64_t done, int64_t total) { bar.update(done, total); };
@@ -128,6 +130,11 @@ Action setup_track(CLI::App& app) {
   app.add_option("--dlib-tolerance", a->dlib_tolerance,
                  "Elsewhere the flow leads: dlib corrects only what the two disagree by beyond this, in inter-ocular "
                  "distances (default " + std::to_string(TrackOptions{}.dlib_tolerance).substr(0, 4) + "; smaller follows dlib more closely)")
+      ->check(CLI::Range(0.0, 1.0));
+  app.add_option("--pose-tolerance", a->pose_tolerance,
+                 "The same on the landmarks the head pose rests on (eye corners, nose bridge, columella; default " +
+                     std::to_string(TrackOptions{}.pose_tolerance).substr(0, 4) +
+                     "; on real video a small one keeps their flow's drift from reading as a nod)")
       ->check(CLI::Range(0.0, 1.0));
   app.add_option("--name", a->name, "Name in the FAP header (default: the video's file name; stdin for standard input)");
   app.add_flag("--no-smooth", a->no_smooth, "Do not smooth the landmarks (one-euro filter)");

@@ -26,13 +26,7 @@ constexpr ModelPoint kFace3d[] = {
     {33, 0, 45, -14}, {34, 7, 44, -11}, {35, 13, 42, -6},
 };
 
-// The pose relative to the neutral frame (NeutralPose, whose stabilisation every FAP is
-// measured after) rests on the points no FAP moves: the eye corners, the nose bridge and
-// the columella base. Not the nose tip and nostrils (FAPs 61-64 move them, so a flared
-// nostril or a bent tip would turn the head), nor the nostrils' inner points 32/34 (they
-// move with the flare), nor 29, low on the bridge, which the renderer moves with the tip's
-// raise or bend (FAPs 63/64).
-constexpr int kPoseRigid[] = {36, 39, 42, 45, 27, 28, 33};
+constexpr auto& kPoseRigid = kPose;  // landmark_geometry.h says why these
 
 }  // namespace
 

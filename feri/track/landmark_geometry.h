@@ -21,6 +21,14 @@ namespace landmark_geometry {
 // motion leaks into the eyelid points.
 constexpr int kRigid[] = {36, 39, 42, 45, 27, 28, 29, 30, 31, 32, 33, 34, 35};
 
+// The landmarks the head pose relative to the neutral frame rests on (NeutralPose, whose
+// stabilisation every FAP is measured after): the points no FAP moves, the eye corners, the
+// nose bridge and the columella base. Not the nose tip and nostrils (FAPs 61-64 move them,
+// so a flared nostril or a bent tip would turn the head), nor the nostrils' inner points
+// 32/34 (they move with the flare), nor 29, low on the bridge, which the renderer moves with
+// the tip's raise or bend (FAPs 63/64).
+constexpr int kPose[] = {36, 39, 42, 45, 27, 28, 33};
+
 inline double norm(cv::Point2f p) { return std::hypot(double(p.x), double(p.y)); }
 
 inline cv::Point2f mean_of(std::span<const cv::Point2f> lm, int first, int last) {
@@ -34,6 +42,12 @@ inline cv::Point2f eye_left(std::span<const cv::Point2f> lm) { return mean_of(lm
 
 inline bool is_rigid(size_t i) {
   for (int r : kRigid)
+    if (size_t(r) == i) return true;
+  return false;
+}
+
+inline bool is_pose_point(size_t i) {
+  for (int r : kPose)
     if (size_t(r) == i) return true;
   return false;
 }

@@ -342,7 +342,9 @@ struct Tracker::Impl {
           cv::Point2f& D = disagreement[i];
           D += (d[i] - p - D) * drift_alpha;
           const double ed = norm(D) / iod;
-          const double tol = outer_lip_between_corners(i) ? opt.lip_tolerance : opt.dlib_tolerance;
+          const double tol = is_pose_point(i)                ? opt.pose_tolerance
+                            : outer_lip_between_corners(i) ? opt.lip_tolerance
+                                                           : opt.dlib_tolerance;
           const double excess = ed > tol ? opt.drift_gain * (ed - tol) / ed : 0.0;
           const cv::Point2f corr = D * float(excess);
           fused[i] = p + corr;

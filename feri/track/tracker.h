@@ -56,6 +56,14 @@ struct TrackOptions {
   // drifts as the lip deforms under its window, and dlib errs less there than at the
   // corners, which it hardly follows on a stretch.
   double lip_tolerance = 0.05;
+  // The tolerance on the landmarks the head pose rests on (landmark_geometry::kPose). On
+  // real video their flow drifts from dlib by a few pixels within seconds, within
+  // dlib_tolerance, and such a drift of the nose bridge against the eye corners reads as a
+  // nod of many degrees, which the stabilisation takes off every FAP and the renderer puts on
+  // the whole face; a small tolerance holds them to dlib's place. On rendered faces the flow
+  // is exact and dlib misplaces these points on a head turn, so the default stays at
+  // dlib_tolerance's: the synthetic loops and the round trip need it.
+  double pose_tolerance = 0.1;
   double drift_gain = 0.5;
   double drift_seconds = 0.5;  // time constant of the disagreement average (0: each frame's own)
   double fb_limit = 0.02;

@@ -178,6 +178,7 @@ Evaluation evaluate(const std::string& video, std::shared_ptr<const WrinkleModel
   po.neutral = model->info.reference_frame;
   po.neutral_fallback = true;
   po.track_progress = o.track_progress;
+  po.pose_tolerance = o.pose_tolerance;
   Performer perf = open_performer(video, detector, po);
   const Track& track = *perf.track;
   const int64_t end = o.end < 0 ? int64_t(track.frames.size()) : std::min<int64_t>(o.end, int64_t(track.frames.size()));

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "feri/track/tracker.h"
 #include "feri/wrinkle/wrinkle_layer.h"
 #include "feri/wrinkle/wrinkle_model.h"
 #include "render/landmarks.h"
@@ -79,6 +80,7 @@ struct EvalOptions {
   // Render the head rotation FAPs too (false: every frame in the neutral pose, the real one
   // aligned to it by the similarity alone).
   bool pose = true;
+  double pose_tolerance = TrackOptions{}.pose_tolerance;  // the tracking's (TrackOptions::pose_tolerance)
   EvalRatios ratios = EvalRatios::Predicted;
   int samples = 4;                // frames passed to on_sample, spread evenly over the range
   std::function<void(int64_t done, int64_t total)> track_progress, progress;

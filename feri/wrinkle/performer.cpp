@@ -38,6 +38,7 @@ Performer open_performer(const std::string& video, const render::LandmarkDetecto
     TrackOptions to;
     to.max_frames = o.max_frames;
     to.progress = o.track_progress;
+    to.pose_tolerance = o.pose_tolerance;
     p.track = track_video(video, detector, to);
     if (o.neutral_fallback && p.neutral >= int64_t(p.track->frames.size())) p.neutral = -1;
     Encoded enc = encode_track(*p.track, p.neutral);

@@ -25,6 +25,7 @@ struct PerformerOptions {
   // A neutral frame past the tracked frames falls back to the tracker's choice instead of
   // being refused (an evaluation on fewer frames than the model was trained on).
   bool neutral_fallback = false;
+  double pose_tolerance = TrackOptions{}.pose_tolerance;  // TrackOptions::pose_tolerance
   std::function<void(int64_t done, int64_t total)> track_progress;
 };
 
