@@ -366,3 +366,29 @@ TEST_F(Franck, AStretchWithoutAFaceIsMaskedNamedAndLeftBehind) {
   }
   EXPECT_GE(moving, 4);
 }
+
+// The head pose rests on the eye corners, the nose bridge and the columella, whose flow on
+// real video drifts from dlib within seconds by a few pixels (the bridge has little texture
+// along it, and its skin moves with the brows): read as a nod. With --pose-tolerance 0 dlib's
+// averaged place holds them, and the nod franck's head does not make goes.
+TEST_F(Franck, PoseToleranceKeepsTheFlowsDriftFromReadingAsANod) {
+  auto video = feri::data::find(Item::FranckVideo);
+  const fs::path d = temp_dir() / "pose-tolerance";
+  fs::create_directories(d);
+  auto pitch_rms = [&](const std::string& extra) {
+    const fs::path out = d / "pose.fap";
+    const CmdResult r = run("track " + video->string() + " --max-frames 1200 -q " + extra + " -o " + out.string());
+    EXPECT_EQ(r.status, 0) << r.output;
+    const fap::Stream s = fap::read_stream(out.string());
+    double sum = 0;
+    int n = 0;
+    for (const fap::Frame& f : s.frames)
+      if (f.has(48)) sum += f.value(48) * f.value(48), ++n;
+    EXPECT_GT(n, 1000);
+    return n ? std::sqrt(sum / n) * fap::Fapu::au : 0.0;
+  };
+  const double drifting = pitch_rms(""), held = pitch_rms("--pose-tolerance 0");
+  std::printf("pitch rms: %.3f rad with the default tolerance, %.3f with --pose-tolerance 0\n", drifting, held);
+  EXPECT_LT(held, 0.75 * drifting);
+  if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
+}
