@@ -134,7 +134,8 @@ Action setup_track(CLI::App& app) {
   app.add_option("--pose-tolerance", a->pose_tolerance,
                  "The same on the landmarks the head pose rests on (eye corners, nose bridge, columella; default " +
                      std::to_string(TrackOptions{}.pose_tolerance).substr(0, 4) +
-                     "; on real video a small one keeps their flow's drift from reading as a nod)")
+                     "; on real video none keeps their flow's drift from reading as a nod; on a rendered face, " +
+                     std::to_string(kRenderPoseTolerance).substr(0, 4) + ")")
       ->check(CLI::Range(0.0, 1.0));
   app.add_option("--name", a->name, "Name in the FAP header (default: the video's file name; stdin for standard input)");
   app.add_flag("--no-smooth", a->no_smooth, "Do not smooth the landmarks (one-euro filter)");

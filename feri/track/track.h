@@ -18,7 +18,7 @@ namespace feri {
 
 // The revision of what the tracker outputs, raised whenever a change moves its FAPs, so that
 // what is trained on tracked FAPs and cached (the default wrinkle model) is trained again.
-constexpr int kTrackerRevision = 3;
+constexpr int kTrackerRevision = 4;
 
 // A video that cannot be tracked: no frames, no face, unreadable. The message names the file.
 struct TrackError : std::runtime_error {

@@ -25,6 +25,10 @@
 
 namespace feri {
 
+// TrackOptions::pose_tolerance for a rendered face (the synthetic loops, a round trip): its
+// flow has no drift, and dlib reads its head turns about a tenth too large.
+constexpr double kRenderPoseTolerance = 0.1;
+
 struct TrackOptions {
   int landmark_interval = 1;  // run the shape predictor every N frames, Lucas-Kanade in between
   // Frames tracked together (Tracker::step on a span): their shape predictions run in
@@ -57,14 +61,14 @@ struct TrackOptions {
   // drifts as the lip deforms under its window, and dlib errs less there than at the
   // corners, which it hardly follows on a stretch.
   double lip_tolerance = 0.05;
-  // The tolerance on the landmarks the head pose rests on (landmark_geometry::kPose). On
-  // real video their flow drifts from dlib by a few pixels within seconds, within
-  // dlib_tolerance, and such a drift of the nose bridge against the eye corners reads as a
-  // nod of many degrees, which the stabilisation takes off every FAP and the renderer puts on
-  // the whole face; a small tolerance holds them to dlib's place. On rendered faces the flow
-  // is exact and dlib misplaces these points on a head turn, so the default stays at
-  // dlib_tolerance's: the synthetic loops and the round trip need it.
-  double pose_tolerance = 0.1;
+  // The tolerance on the landmarks the head pose rests on (landmark_geometry::kPose): none.
+  // On real video their flow drifts from dlib by a few pixels within seconds (the skin of
+  // the nose bridge moves with the brows), within dlib_tolerance, and such a drift of the
+  // bridge against the eye corners reads as a nod of many degrees, which the stabilisation
+  // takes off every FAP and the renderer puts on the whole face. On a rendered face the
+  // flow is exact and dlib over-reads a head turn, so tracking a render wants
+  // kRenderPoseTolerance.
+  double pose_tolerance = 0.0;
   double drift_gain = 0.5;
   double drift_seconds = 0.5;  // time constant of the disagreement average (0: each frame's own)
   double fb_limit = 0.02;

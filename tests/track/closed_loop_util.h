@@ -44,14 +44,16 @@ fap::Stream loop_stream(const char* name, int n, Fill fill) {
 }
 
 // Renders `s` on the default face with `feri render` in `d`, tracks the video with
-// `feri track --neutral-frame 0` (and `track_args`) into `back`. The tests remove `d` when
+// `feri track --neutral-frame 0` (and `track_args`) into `back`, with the pose tolerance for
+// a rendered face (feri::kRenderPoseTolerance). The tests remove `d` when
 // they pass, unless FERI_TEST_KEEP is set (to look at the video, the FAP files and `feri dump` of them).
 inline void render_and_track(const fap::Stream& s, const fs::path& d, fap::Stream& back, const std::string& track_args = "") {
   fs::create_directories(d);
   std::ofstream(d / "in.fap") << fap::write_string(s);
   CmdResult r = run("render " + (d / "in.fap").string() + " -o " + (d / "face.mp4").string());
   ASSERT_EQ(r.status, 0) << "feri render failed: " << r.output;
-  r = run("track " + (d / "face.mp4").string() + " --neutral-frame 0 -q " + track_args + " -o " + (d / "out.fap").string());
+  r = run("track " + (d / "face.mp4").string() + " --neutral-frame 0 -q " + render_pose_tolerance() + " " + track_args +
+          " -o " + (d / "out.fap").string());
   ASSERT_EQ(r.status, 0) << r.output;
   back = fap::read_stream((d / "out.fap").string());
   ASSERT_EQ(back.frames.size(), s.frames.size());

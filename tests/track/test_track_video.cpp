@@ -369,8 +369,8 @@ TEST_F(Franck, AStretchWithoutAFaceIsMaskedNamedAndLeftBehind) {
 
 // The head pose rests on the eye corners, the nose bridge and the columella, whose flow on
 // real video drifts from dlib within seconds by a few pixels (the bridge has little texture
-// along it, and its skin moves with the brows): read as a nod. With --pose-tolerance 0 dlib's
-// averaged place holds them, and the nod franck's head does not make goes.
+// along it, and its skin moves with the brows): read as a nod. With no tolerance (the
+// default) dlib's averaged place holds them, and the nod franck's head does not make goes.
 TEST_F(Franck, PoseToleranceKeepsTheFlowsDriftFromReadingAsANod) {
   auto video = feri::data::find(Item::FranckVideo);
   const fs::path d = temp_dir() / "pose-tolerance";
@@ -387,8 +387,8 @@ TEST_F(Franck, PoseToleranceKeepsTheFlowsDriftFromReadingAsANod) {
     EXPECT_GT(n, 1000);
     return n ? std::sqrt(sum / n) * fap::Fapu::au : 0.0;
   };
-  const double drifting = pitch_rms(""), held = pitch_rms("--pose-tolerance 0");
-  std::printf("pitch rms: %.3f rad with the default tolerance, %.3f with --pose-tolerance 0\n", drifting, held);
+  const double drifting = pitch_rms("--pose-tolerance 0.1"), held = pitch_rms("");
+  std::printf("pitch rms: %.3f rad with --pose-tolerance 0.1, %.3f with the default (none)\n", drifting, held);
   EXPECT_LT(held, 0.75 * drifting);
   if (!std::getenv("FERI_TEST_KEEP")) fs::remove_all(d);
 }

@@ -58,6 +58,7 @@ TEST(TrackerOnRenderer, LidsAndBrowsFollowTheMesh) {
     const fap::FapInfo& info = fap::fap_info(w.fap);
     feri::TrackOptions options;
     options.smooth = false;
+    options.pose_tolerance = feri::kRenderPoseTolerance;
     feri::Tracker tracker(detector, {25, 1}, options);
     std::vector<std::vector<cv::Point2f>> mesh, tracked;
     // 2 s at 25 fps, one period at 0.5 Hz after a ramp over the first 10 frames from neutral.

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "feri/track/tracker.h"
 #include "render/default_face.h"
 #include "render/face_model.h"
 #include "render/landmarks.h"
@@ -49,6 +50,13 @@ inline CmdResult run(const std::string& args) {
   int st = pclose(p);
   r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
   return r;
+}
+
+// The `feri track` option for a rendered face (feri::kRenderPoseTolerance).
+inline std::string render_pose_tolerance() {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "--pose-tolerance %g", feri::kRenderPoseTolerance);
+  return buf;
 }
 
 inline fs::path temp_dir() {

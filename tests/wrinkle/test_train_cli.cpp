@@ -305,10 +305,9 @@ TEST_F(TrainCli, DefaultModelIsTrainedOnFirstUseAndCached) {
   ASSERT_EQ(feri("eval " + q(video_) + " --model " + q(cached) + " --frames 950:2000 --every 25 -q"), 0) << err();
   const EvalScores e = eval_scores(out());
   // Guards a little below what the self-reenactment reaches (the figures are in the commit
-  // that set them); the landmark distance is mostly the face outline's (the jaw line sits
-  // lower in the real frames than in the renders).
-  EXPECT_LT(e.landmarks, 6.5) << out();
-  EXPECT_GE(e.ssim_wrinkles - e.ssim_geometry, 0.025) << out();
+  // that set them); the landmark distance is mostly the face outline's.
+  EXPECT_LT(e.landmarks, 3.6) << out();
+  EXPECT_GE(e.ssim_wrinkles - e.ssim_geometry, 0.02) << out();
   EXPECT_GE(e.better, 0.9 * e.frames) << out();
 }
 
@@ -324,7 +323,7 @@ TEST_F(TrainCli, WrinklesShowOnRaisedBrows) {
   ASSERT_EQ(feri("eval " + q(*video) + " --model " + q(model) + " --every 4 -q"), 0) << err();
   const EvalScores e = eval_scores(out());
   // Guards a little below what is reached on held-out frames (figures in the commit message).
-  EXPECT_LT(e.landmarks, 5.0) << out();
-  EXPECT_GE(e.ssim_wrinkles - e.ssim_geometry, 0.017) << out();
-  EXPECT_GE(e.better, 0.9 * e.frames) << out();
+  EXPECT_LT(e.landmarks, 3.4) << out();
+  EXPECT_GE(e.ssim_wrinkles - e.ssim_geometry, 0.009) << out();
+  EXPECT_GE(e.better, 0.85 * e.frames) << out();
 }
