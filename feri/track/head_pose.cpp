@@ -26,8 +26,6 @@ constexpr ModelPoint kFace3d[] = {
     {33, 0, 45, -14}, {34, 7, 44, -11}, {35, 13, 42, -6},
 };
 
-constexpr auto& kPoseRigid = kPose;  // landmark_geometry.h says why these
-
 }  // namespace
 
 std::span<const int> rigid_landmarks() { return kRigid; }
@@ -130,12 +128,12 @@ NeutralPose::NeutralPose(std::span<const cv::Point2f> neutral, std::span<const i
     // with the point's own depth a nod or a turn reads small. The expression landmarks keep
     // theirs: window depths there read the jaw and the lower lip worse on real motion (the
     // jaw line's window reaches past the outline, onto a neck that does not turn).
-    const bool rigid = std::find(std::begin(kPoseRigid), std::end(kPoseRigid), int(i)) != std::end(kPoseRigid);
+    const bool rigid = is_pose_point(i);
     const int w = windows.empty() || !rigid ? 0 : windows[i];
     depth_[i] = float(scale * (w > 0 ? window_depth(t, v.p, w / scale, v.depth) : v.depth));
   }
-  for (int i : kPoseRigid) centre_ += cv::Point2d(neutral[size_t(i)]);
-  centre_ *= 1.0 / double(std::size(kPoseRigid));
+  for (int i : kPose) centre_ += cv::Point2d(neutral[size_t(i)]);
+  centre_ *= 1.0 / double(std::size(kPose));
 }
 
 cv::Point2f NeutralPose::apply(const RelativePose& p, size_t i, cv::Point2f q) const {
@@ -155,7 +153,7 @@ constexpr double kOuterCornerWeight = 0.3;
 RelativePose NeutralPose::fit(std::span<const cv::Point2f> frame) const {
   if (frame.size() != neutral_.size()) throw std::invalid_argument("expected 68 landmarks");
   // Start from the similarity of the rigid landmarks (angle() is clockwise on screen).
-  const Similarity sim = fit_similarity(neutral_, frame, kPoseRigid);
+  const Similarity sim = fit_similarity(neutral_, frame, kPose);
   RelativePose p;
   p.scale = sim.scale();
   p.roll = -sim.angle();
@@ -166,7 +164,7 @@ RelativePose NeutralPose::fit(std::span<const cv::Point2f> frame) const {
     cv::Vec6d Jtr = cv::Vec6d::all(0);
     const double ca = std::cos(p.yaw), sa = std::sin(p.yaw), cb = std::cos(p.pitch), sb = std::sin(p.pitch);
     const double cr = std::cos(p.roll), sr = std::sin(p.roll), sc = p.scale;
-    for (int i : kPoseRigid) {
+    for (int i : kPose) {
       const double x = neutral_[size_t(i)].x - centre_.x, y = neutral_[size_t(i)].y - centre_.y, d = depth_[size_t(i)];
       const double u = x * ca + d * sa, v = y * cb + d * sb;
       const double px = sc * (u * cr + v * sr) + p.t.x, py = sc * (-u * sr + v * cr) + p.t.y;

@@ -40,17 +40,13 @@ inline cv::Point2f mean_of(std::span<const cv::Point2f> lm, int first, int last)
 inline cv::Point2f eye_right(std::span<const cv::Point2f> lm) { return mean_of(lm, 36, 41); }  // image left
 inline cv::Point2f eye_left(std::span<const cv::Point2f> lm) { return mean_of(lm, 42, 47); }   // image right
 
-inline bool is_rigid(size_t i) {
-  for (int r : kRigid)
+inline bool is_in(std::span<const int> landmarks, size_t i) {
+  for (int r : landmarks)
     if (size_t(r) == i) return true;
   return false;
 }
-
-inline bool is_pose_point(size_t i) {
-  for (int r : kPose)
-    if (size_t(r) == i) return true;
-  return false;
-}
+inline bool is_rigid(size_t i) { return is_in(kRigid, i); }
+inline bool is_pose_point(size_t i) { return is_in(kPose, i); }
 
 }  // namespace landmark_geometry
 }  // namespace feri

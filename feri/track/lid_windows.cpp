@@ -24,8 +24,7 @@ cv::Point2f face_down(std::span<const cv::Point2f> l) {
 
 }  // namespace
 
-std::span<const int> upper_lid_landmarks() { return kUpperLids; }
-bool is_upper_lid(size_t i) { return std::find(std::begin(kUpperLids), std::end(kUpperLids), int(i)) != std::end(kUpperLids); }
+bool is_upper_lid(size_t i) { return landmark_geometry::is_in(kUpperLids, i); }
 
 std::vector<cv::Point2f> lid_window_shifts(std::span<const cv::Point2f> l, int window) {
   std::vector<cv::Point2f> s(l.size(), cv::Point2f(0, 0));

@@ -13,8 +13,7 @@
 
 namespace feri {
 
-// The upper lid landmarks (iBUG 37, 38, 43, 44).
-std::span<const int> upper_lid_landmarks();
+// One of the upper lid landmarks (iBUG 37, 38, 43, 44).
 bool is_upper_lid(size_t landmark);
 
 // Per landmark of 68, the shift from the point to the centre of its `window`-pixel flow

@@ -271,16 +271,16 @@ struct Tracker::Impl {
 
   // The outer lips and the eyelids also flow from the key frame, starting where the flow
   // from the previous frame put them: where that flow passes the forward-backward check and
-  // lands within 0.1 IOD (the upper lids: kUpperLidKeyGate), it takes the place of the frame-to-frame flow, which adds a little
-  // error at every frame (on real streams it carries the upper lip away within seconds) and
-  // loses the lids' texture on a blink; the price is slightly smaller blinks. On the lower
-  // lip its own check error also takes the place of the frame-to-frame one: that flow fails
-  // the check on fast motion, and the point handed to dlib then moves by dlib's smaller
-  // steps, which ratchets the lip upwards cycle after cycle (the lids and the upper lip keep
-  // the frame-to-frame check, which hands a blink's lids to dlib; without it the upper lip
-  // read real motion worse). Not the lip corners and the lower lip's points beside them,
-  // which on a real face fold as they stretch, nor the jaw line. One pyramid level: the
-  // starting point is close.
+  // lands within 0.1 IOD (the upper lids: kUpperLidKeyGate), it takes the place of the
+  // frame-to-frame flow, which adds a little error at every frame (on real streams it
+  // carries the upper lip away within seconds) and loses the lids' texture on a blink; the
+  // price is slightly smaller blinks. On the lower lip its own check error also takes the
+  // place of the frame-to-frame one: that flow fails the check on fast motion, and the point
+  // handed to dlib then moves by dlib's smaller steps, which ratchets the lip upwards cycle
+  // after cycle (the lids and the upper lip keep the frame-to-frame check, which hands a
+  // blink's lids to dlib; without it the upper lip read real motion worse). Not the lip
+  // corners and the lower lip's points beside them, which on a real face fold as they
+  // stretch, nor the jaw line. One pyramid level: the starting point is close.
   void flow_from_key_frame(Flow& r, const std::vector<uchar>& status) const {
     if (key_pyr.empty() || key_lm.size() != r.flow.size()) return;
     const double iod = std::max(1e-3, inter_ocular(r.flow));

@@ -26,7 +26,7 @@
 namespace feri {
 
 // TrackOptions::pose_tolerance for a rendered face (the synthetic loops, a round trip): its
-// flow has no drift, and dlib reads its head turns about a tenth too large.
+// flow has no drift, and dlib over-reads its head turns.
 constexpr double kRenderPoseTolerance = 0.1;
 
 struct TrackOptions {

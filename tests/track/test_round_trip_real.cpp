@@ -20,7 +20,7 @@
 #include <vector>
 
 #include "fap/fap.h"
-#include "feri/track/tracker.h"
+#include "tests/track/track_test_util.h"
 #include "render/data_paths.h"
 
 namespace fs = std::filesystem;
@@ -182,8 +182,7 @@ class RoundTripReal : public ::testing::Test {
       const std::string curves = std::getenv("FERI_TEST_KEEP") ? " --curves " + q(d / (std::string(face.tag) + ".json")) : "";
       // The render's flow has no drift, and dlib over-reads its head turns: the pose
       // tolerance for a rendered face.
-      r = feri("track " + q(v) + " --neutral-frame 0 -q " + "--pose-tolerance " + std::to_string(feri::kRenderPoseTolerance) + curves + " -o " +
-               q(back_path));
+      r = feri("track " + q(v) + " --neutral-frame 0 -q " + track_test::render_pose_tolerance() + curves + " -o " + q(back_path));
       if (r.status != 0) {
         ADD_FAILURE() << "feri track of the render on " << face.tag << ": " << r.output;
         continue;
