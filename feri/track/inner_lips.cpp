@@ -11,7 +11,9 @@
 // line between closed lips is not lip either), so dlib's points move into the mouth only
 // over clear lip, and a closed mouth's contact line is left alone.
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <limits>
 #include <opencv2/imgproc.hpp>
 #include <span>
 #include <stdexcept>
@@ -147,21 +149,39 @@ InnerLipEdges inner_lip_edges(const cv::Mat& ycc, const LipColour& upper, const 
   return e;
 }
 
-void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& lm) {
-  if (lm.size() != size_t(render::kNumLandmarks) || bgr.empty()) return;
-  // The mouth's box, with a margin for the 3-pixel columns and the bilinear samples.
+namespace {
+
+// The mouth's box in YCrCb (CV_32FC3), `below` pixels more under it, with a margin for the
+// 3-pixel columns and the bilinear samples; the landmarks in its pixels. False where the box
+// is too small to read.
+struct MouthPatch {
+  cv::Mat ycc;
+  cv::Point2f origin;
+  std::vector<cv::Point2f> local;
+};
+bool mouth_patch(const cv::Mat& bgr, std::span<const cv::Point2f> lm, int below, MouthPatch& m) {
+  if (lm.size() != size_t(render::kNumLandmarks) || bgr.empty()) return false;
   std::vector<cv::Point2f> mouth(lm.begin() + 48, lm.begin() + 68);
   cv::Rect box = cv::boundingRect(mouth);
-  box.x -= 3, box.y -= 3, box.width += 6, box.height += 6;
+  box.x -= 3, box.y -= 3, box.width += 6, box.height += 6 + below;
   box &= cv::Rect(0, 0, bgr.cols, bgr.rows);
-  if (box.width < 8 || box.height < 4) return;
-  cv::Mat ycc;
-  cv::cvtColor(bgr(box), ycc, cv::COLOR_BGR2YCrCb);
-  ycc.convertTo(ycc, CV_32F);
-  const cv::Point2f o(float(box.x), float(box.y));
-  std::vector<cv::Point2f> local(lm.size());
-  for (size_t i = 0; i < lm.size(); ++i) local[i] = lm[i] - o;
-  const LipColour upper = lip_colour(ycc, local, false), lower = lip_colour(ycc, local, true);
+  if (box.width < 8 || box.height < 4) return false;
+  cv::cvtColor(bgr(box), m.ycc, cv::COLOR_BGR2YCrCb);
+  m.ycc.convertTo(m.ycc, CV_32F);
+  m.origin = cv::Point2f(float(box.x), float(box.y));
+  m.local.resize(lm.size());
+  for (size_t i = 0; i < lm.size(); ++i) m.local[i] = lm[i] - m.origin;
+  return true;
+}
+
+}  // namespace
+
+void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& lm) {
+  MouthPatch m;
+  if (!mouth_patch(bgr, lm, 0, m)) return;
+  const cv::Mat& ycc = m.ycc;
+  const cv::Point2f o = m.origin;
+  const LipColour upper = lip_colour(ycc, m.local, false), lower = lip_colour(ycc, m.local, true);
   const double iod = inter_ocular(lm);
   for (const auto& c : kColumns) {
     cv::Point2f& up = lm[size_t(c[1])];
@@ -182,6 +202,60 @@ void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& lm) {
       if (e.lower + o.y > low.y || e.lower_doubt < kThreshold / 2) low.y += (e.lower + o.y - low.y) * w;
     }
   }
+}
+
+namespace {
+
+// The lip-to-skin edge on the column x (the patch's pixels) from `top` down to `bottom`
+// (the image's): the colour furthest from the lip's in the scan's lower half is the skin's
+// (or the shadow under the lip), averaged over a pixel; the edge is where the colour passes
+// halfway from the lip's to that, the last place up from there (the scan may reach into the
+// mouth above the lip). NaN unless that colour lies kThreshold spreads from the lip's.
+float edge_below(const MouthPatch& m, const LipColour& lip, float x, float top, float bottom) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  if (!(bottom - top > 16 * kStep)) return nan;
+  const float y0 = top - m.origin.y;
+  std::vector<cv::Vec3f> c;
+  std::vector<float> d;
+  for (float y = y0; y <= bottom - m.origin.y; y += kStep) {
+    c.push_back(sample(m.ycc, x, y));
+    d.push_back(lip.distance(c.back()));
+  }
+  const int n = int(c.size()), px = int(1 / kStep);
+  const int peak = int(std::max_element(d.begin() + n / 2, d.end()) - d.begin());
+  cv::Vec3f skin(0, 0, 0);
+  int count = 0;
+  for (int i = std::max(0, peak - px / 2); i <= std::min(n - 1, peak + px / 2); ++i) skin += c[size_t(i)], ++count;
+  skin /= float(count);
+  if (lip.distance(skin) < kThreshold) return nan;
+  // Each sample's place from the lip's colour (0) to the skin's (1); up from the skin, the
+  // first sample under halfway that stays under it for a pixel.
+  const cv::Vec3f axis = skin - lip.mean;
+  const float a2 = axis.dot(axis);
+  auto place = [&](int i) { return (c[size_t(i)] - lip.mean).dot(axis) / a2; };
+  for (int a = std::min(peak, n - 2); a >= px; --a) {
+    bool under = true;
+    for (int k = a; k > a - px && under; --k) under = place(k) <= 0.5f;
+    if (!under) continue;
+    const float ta = place(a), tb = place(a + 1);
+    return m.origin.y + y0 + kStep * (float(a) + (0.5f - ta) / std::max(1e-6f, tb - ta));
+  }
+  return nan;
+}
+
+}  // namespace
+
+std::array<float, 3> outer_lower_lip_edges(const cv::Mat& bgr, std::span<const cv::Point2f> lm, const std::array<float, 3>& top,
+                                           const std::array<float, 3>& bottom) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  std::array<float, 3> e{nan, nan, nan};
+  if (lm.size() != size_t(render::kNumLandmarks)) return e;
+  const float below = std::max({bottom[0], bottom[1], bottom[2]}) - lm[57].y;
+  MouthPatch m;
+  if (!mouth_patch(bgr, lm, int(std::ceil(std::max(0.f, below))) + 2, m)) return e;
+  const LipColour lower = lip_colour(m.ycc, m.local, true);
+  for (size_t k = 0; k < 3; ++k) e[k] = edge_below(m, lower, m.local[56 + k].x, top[k], bottom[k]);
+  return e;
 }
 
 namespace {

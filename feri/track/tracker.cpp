@@ -1,7 +1,9 @@
 #include "feri/track/tracker.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <limits>
 #include <future>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
@@ -65,6 +67,10 @@ struct Tracker::Impl {
   // Per landmark, the height of its flow window's texture above it in the key frame
   // (lid_window_heights; zero but for the upper lids).
   std::vector<float> key_height;
+  // The lower lip in the key frame (key_lower_lip): its thickness at the middle, and how far
+  // the middle's edge lies below its midpoints' (NaN: the edges are not clear).
+  double key_iod = 1;
+  float key_lip_thickness = 0, key_lip_dent = std::numeric_limits<float>::quiet_NaN();
   int64_t frame = 0, since_verify = 0, since_predict = 0;
   int64_t detections = 0, predictions = 0;
 
@@ -310,6 +316,35 @@ struct Tracker::Impl {
     }
   }
 
+  // The outer lower lip's edges under its middle and midpoints (outer_lower_lip_edges), each
+  // column from 0.6 of the lip's thickness above its point to 0.8 below it; the middle's
+  // between the higher and the lower of its two guesses. Returns how far the middle's edge
+  // lies below the midpoints'.
+  static float lower_lip_dent(const cv::Mat& bgr, const std::vector<cv::Point2f>& l, float middle_high, float middle_low,
+                              float thickness) {
+    const float up = 0.6f * thickness, down = 0.8f * thickness;
+    const std::array<float, 3> e = outer_lower_lip_edges(bgr, l, {l[56].y - up, middle_high - up, l[58].y - up},
+                                                         {l[56].y + down, middle_low + down, l[58].y + down});
+    return e[1] - 0.5f * (e[0] + e[2]);
+  }
+  void key_lower_lip(const cv::Mat& bgr) {
+    key_iod = inter_ocular(lm);
+    key_lip_thickness = lm[57].y - lm[66].y;
+    key_lip_dent = lower_lip_dent(bgr, lm, lm[57].y, lm[57].y, key_lip_thickness);
+  }
+  // The outer lower lip's middle (57) placed by the picture (TrackOptions::lower_lip_edge):
+  // its midpoints' flow carries the lip, and the middle sits as far from their line as its
+  // edge does from theirs, against the key frame. Measured against the midpoints' edges, a
+  // head turn or nod, which shifts the edges from their landmarks alike, mostly cancels. Where the
+  // edges are not clear, the flow's point stays.
+  void place_lower_lip_middle(std::vector<cv::Point2f>& l, const cv::Mat& bgr) const {
+    if (!std::isfinite(key_lip_dent)) return;
+    const float scale = float(inter_ocular(l) / key_iod);
+    const float body = 0.5f * (l[56].y + l[58].y) + (key_lm[57].y - 0.5f * (key_lm[56].y + key_lm[58].y)) * scale;
+    const float dent = lower_lip_dent(bgr, l, std::min(l[57].y, body), std::max(l[57].y, body), key_lip_thickness * scale);
+    if (std::isfinite(dent)) l[57].y = body + dent - key_lip_dent * scale;
+  }
+
   // Phase 3: fuse the flow with dlib's landmarks `d` (empty: flow only), correct the curve
   // points' drift, commit the state and produce the frame's result.
   TrackedFrame finish(Flow& f, const std::vector<cv::Point2f>& d, const cv::Mat& bgr, bool lost) {
@@ -350,6 +385,7 @@ struct Tracker::Impl {
           D -= corr;
         }
       }
+      if (opt.lower_lip_edge) place_lower_lip_middle(fused, bgr);
       if (!d.empty()) {
         dlib_offset.resize(d.size());
         for (size_t i = 0; i < d.size(); ++i) dlib_offset[i] = fused[i] - d[i];
@@ -375,6 +411,7 @@ struct Tracker::Impl {
       key_pyr = f.pyr;
       key_lm = lm;
       key_height = lid_window_heights(f.pyr[0], lm, opt.flow_window);
+      key_lower_lip(bgr);
     }
     out.found = true;
     out.unsmoothed = lm;

@@ -78,6 +78,10 @@ struct TrackOptions {
   // dlib's inner lip middles moved to the lips' edges in the picture (refine_inner_lips)
   // before they are fused.
   bool refine_lips = true;
+  // The outer lower lip's middle (57) placed by its edge against the skin, measured against
+  // its midpoints' edges, where the edges are clear: the renderer moves that vertex alone
+  // (FAP 52), a narrow dent in the lip's edge that dlib and the flow window average away.
+  bool lower_lip_edge = true;
   // Lucas-Kanade window side in pixels for the expression landmarks (brows, lids, lips; at
   // most 15, the pyramid's border); the jaw line, eye corners, nose and curves use 15.
   int flow_window = 9;

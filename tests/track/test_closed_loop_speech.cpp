@@ -54,11 +54,6 @@ void speech_loop(double hz, std::span<const Bar> bars) {
 // The bars: the RMS at 1.3-1.6 times what is reached, under 0.6 of a zero tracker's error;
 // the slopes a little under what is reached. Where the tracker falls short the bar names
 // the share of the zero tracker's error it is held to instead, as a regression guard:
-//  - The lower lip's middle at 4 Hz (5, 52): the renderer moves its vertex alone, a
-//    narrow dent in the lip's edge that the tracker reads at a third of its size
-//    (TrackerFollowsTheRenderersLipsAt4Hz); the outer one's error is near a zero tracker's.
-//    The inner one (5) follows it: encoding moves each inner lip point most of the way to
-//    where its outer counterpart's motion puts it (move_towards_lip_bodies).
 //  - The upper lids (19, 20) read about 0.7 of their motion: the renderer moves 3.1/3.2's two
 //    lid landmarks about 0.8 of the FAP, and the tracker reads 0.8-1 of that, at slow rates
 //    too (geometry and the picture, not speed; TrackerOnRenderer.LidsAndBrowsFollowTheMesh).
@@ -73,8 +68,8 @@ TEST(ClosedLoopSpeech, At2Hz) {
                       {7, 35, 0.75},              // stretch_r_cornerlip
                       {53, 35, 0.75},             // stretch_l_cornerlip_o
                       {54, 25, 0.75},             // stretch_r_cornerlip_o
-                      {5, 58, 0.58},              // raise_b_midlip
-                      {52, 46, 0.62},             // raise_b_midlip_o
+                      {5, 46, 0.75},              // raise_b_midlip
+                      {52, 25, 0.88},             // raise_b_midlip_o
                       {4, 48, 0.5},               // lower_t_midlip
                       {51, 35, 0.6},              // lower_t_midlip_o
                       {19, 65, 0.65},             // close_t_l_eyelid
@@ -88,8 +83,8 @@ TEST(ClosedLoopSpeech, At4Hz) {
                       {7, 60, 0.5, 0.8, 0.8},     // stretch_r_cornerlip (shortfall)
                       {53, 55, 0.6, 0.9, 0.7},    // stretch_l_cornerlip_o (shortfall)
                       {54, 48, 0.7},              // stretch_r_cornerlip_o
-                      {5, 90, 0.48, 0.6, 0.9},    // raise_b_midlip (shortfall)
-                      {52, 120, 0.33, 0.15, 1.2}, // raise_b_midlip_o (shortfall)
+                      {5, 46, 0.77},              // raise_b_midlip
+                      {52, 32, 0.88},             // raise_b_midlip_o
                       {4, 48, 0.45},              // lower_t_midlip
                       {51, 40, 0.55},             // lower_t_midlip_o
                       {19, 98, 0.6},              // close_t_l_eyelid
@@ -111,12 +106,10 @@ TEST(ClosedLoopSpeech, RendererLandmarksEncodeBackAt4Hz) {
 
 // Then the tracker against those vertices: each moving lip landmark's motion from the
 // neutral frame, in pixels, as `feri track --curves` reads it and as the renderer moved it,
-// held to what is reached. The lower lip's middle (57) reads its jaw-borne motion nearly
-// whole but FAP 52's own part at little more than a third: the renderer moves that vertex
-// alone, so the picture shows a narrow dent at the lip's lower edge that dlib's shape
-// model does not follow; the point's flow fails the forward-backward check on it and
-// moves as dlib's landmark does (without that hand-over it reads nothing). The inner
-// lower lip (66), whose edge over the teeth the colour sampler finds, reads it.
+// held to what is reached. The renderer moves the lower lip's middle (57) alone for FAP 52,
+// a narrow dent in the lip's lower edge that dlib's shape model and the flow window average
+// away: the point follows it by that edge against the skin (TrackOptions::lower_lip_edge),
+// as the inner lower lip (66) follows its edge over the teeth.
 TEST(ClosedLoopSpeech, TrackerFollowsTheRenderersLipsAt4Hz) {
   if (std::string why; !closed_loop_available(why)) GTEST_SKIP() << why;
   const fs::path d = temp_dir() / "loop-speech-landmarks";
@@ -139,7 +132,7 @@ TEST(ClosedLoopSpeech, TrackerFollowsTheRenderersLipsAt4Hz) {
   const Coord coords[] = {{8, true, 0.99, 0.92, 0.4},         {48, false, 0.92, 0.75, 3.0},
                           {54, false, 0.92, 0.65, 3.8, 0.7},  {48, true, 0.94, 0.9, 0.9},
                           {54, true, 0.5, 0.6, 4.5, 1.6},     {51, true, 0.98, 0.6, 1.0},
-                          {56, true, 0.98, 0.88, 0.7},        {57, true, 0.85, 0.65, 3.1},
+                          {56, true, 0.98, 0.88, 0.7},        {57, true, 0.98, 0.92, 0.8},
                           {58, true, 0.95, 0.85, 1.2},        {62, true, 0.8, 0.4, 1.9, 1.0},
                           {65, true, 0.96, 0.9, 1.3},         {66, true, 0.94, 0.88, 1.9},
                           {67, true, 0.96, 0.9, 1.3}};
