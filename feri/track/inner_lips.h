@@ -37,6 +37,13 @@ InnerLipEdges inner_lip_edges(const cv::Mat& ycc, const LipColour& upper, const 
 // (within 1.5 spreads); not at all where the edges are less than 0.05 inter-ocular
 // distances apart (the line where closed lips meet), fully from 0.1 on.
 void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& landmarks);
+// The outer lower lip's lower edge (lip to skin) on the columns of landmarks 56, 57 and 58
+// of 68 in `bgr`: the height in image pixels, scanning column k from top[k] down to
+// bottom[k], where the colour passes halfway from the lower lip's to the skin's below it.
+// NaN where the edge is not clear: the skin lies less than 3 of the lip colour's spreads
+// from it (a low-contrast lip in a small or soft picture), or no lip lies above it.
+std::array<float, 3> outer_lower_lip_edges(const cv::Mat& bgr, std::span<const cv::Point2f> landmarks,
+                                           const std::array<float, 3>& top, const std::array<float, 3>& bottom);
 // The inner lip middles and midpoints of stabilised landmarks (encode_track) moved towards
 // their lips' bodies: where each inner point would be had it moved from the neutral frame as
 // its outer counterpart did (the FAP of the same name with "_o": lower_t_midlip and
@@ -50,13 +57,6 @@ void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& landmarks);
 // distances, fully from 0.1, as refine_inner_lips), an inner edge seen 0.05 or more from its
 // body's place (fully from 0.075) is taken alone: the outer point's flow has lost the lip,
 // as it does on the lower lip of xface's streams.
-// The outer lower lip's lower edge (lip to skin) on the columns of landmarks 56, 57 and 58
-// of 68 in `bgr`: the height in image pixels, scanning column k from top[k] down to
-// bottom[k], where the colour passes halfway from the lower lip's to the skin's below it.
-// NaN where the edge is not clear: the skin lies less than 3 of the lip colour's spreads
-// from it (a low-contrast lip in a small or soft picture), or no lip lies above it.
-std::array<float, 3> outer_lower_lip_edges(const cv::Mat& bgr, std::span<const cv::Point2f> landmarks,
-                                           const std::array<float, 3>& top, const std::array<float, 3>& bottom);
 void move_towards_lip_bodies(std::vector<cv::Point2f>& stabilised, std::span<const cv::Point2f> neutral);
 
 }  // namespace feri

@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <limits>
 #include <future>
+#include <limits>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
@@ -69,7 +69,6 @@ struct Tracker::Impl {
   std::vector<float> key_height;
   // The lower lip in the key frame (key_lower_lip): its thickness at the middle, and how far
   // the middle's edge lies below its midpoints' (NaN: the edges are not clear).
-  double key_iod = 1;
   float key_lip_thickness = 0, key_lip_dent = std::numeric_limits<float>::quiet_NaN();
   int64_t frame = 0, since_verify = 0, since_predict = 0;
   int64_t detections = 0, predictions = 0;
@@ -328,7 +327,6 @@ struct Tracker::Impl {
     return e[1] - 0.5f * (e[0] + e[2]);
   }
   void key_lower_lip(const cv::Mat& bgr) {
-    key_iod = inter_ocular(lm);
     key_lip_thickness = lm[57].y - lm[66].y;
     key_lip_dent = lower_lip_dent(bgr, lm, lm[57].y, lm[57].y, key_lip_thickness);
   }
@@ -339,7 +337,7 @@ struct Tracker::Impl {
   // edges are not clear, the flow's point stays.
   void place_lower_lip_middle(std::vector<cv::Point2f>& l, const cv::Mat& bgr) const {
     if (!std::isfinite(key_lip_dent)) return;
-    const float scale = float(inter_ocular(l) / key_iod);
+    const float scale = float(inter_ocular(l) / std::max(1e-3, inter_ocular(key_lm)));
     const float body = 0.5f * (l[56].y + l[58].y) + (key_lm[57].y - 0.5f * (key_lm[56].y + key_lm[58].y)) * scale;
     const float dent = lower_lip_dent(bgr, l, std::min(l[57].y, body), std::max(l[57].y, body), key_lip_thickness * scale);
     if (std::isfinite(dent)) l[57].y = body + dent - key_lip_dent * scale;

@@ -1,6 +1,6 @@
 // The tracker's stages on their own: the one-euro filter, the landmark map, the edge curves,
-// the head pose, the inner lips and the outer lower lip's edge. Tests that need dlib's model or the default face skip
-// with a message when they are absent.
+// the head pose, the inner lips and the outer lower lip's edge. Tests that need dlib's model
+// or the default face skip with a message when they are absent.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
