@@ -5,5 +5,5 @@ feri_test(test_track_cli SOURCES test_track_cli.cpp LIBS feri_model LABELS quick
 feri_test(test_track_video SOURCES test_track_video.cpp LIBS feri_model LABELS slow)
 feri_test(test_closed_loop SOURCES test_closed_loop.cpp LIBS feri_model LABELS slow)
 feri_test(test_closed_loop_speech SOURCES test_closed_loop_speech.cpp LIBS feri_model LABELS slow)
-feri_test(test_round_trip_real SOURCES test_round_trip_real.cpp LIBS feri_render fap LABELS slow TIMEOUT 1800)
+feri_test(test_round_trip_real SOURCES test_round_trip_real.cpp LIBS feri_model LABELS slow TIMEOUT 1800)
 feri_test(test_tracker_on_renderer SOURCES test_tracker_on_renderer.cpp LIBS feri_model LABELS slow)

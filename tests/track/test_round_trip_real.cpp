@@ -1,10 +1,12 @@
 // The round trip on real motion (issue 20, part 1): FAPs tracked from a performer video
 // with `feri track`, rendered on a photo with `feri render`, tracked back with
 // `feri track --neutral-frame 0`. The second tracking should give back the first. Prints r,
-// slope and RMS per FAP and face; the floors sit a little under what is reached today, so
-// nothing slips back (they are a regression guard, not a goal: the issue's goals are r >= 0.9
-// for every FAP). Only the command line is used, as a user would. Skips when the setup cache
-// (scripts/setup) or dlib's model is absent. FERI_TEST_KEEP keeps the files.
+// slope and RMS per FAP and face, and each half on its own: the renderer's landmark vertices
+// encoded against the original, and the second tracking against those. The floors sit a
+// little under what is reached today, so nothing slips back (they are a regression guard,
+// not a goal: the issue's goals are r >= 0.9 for every FAP). Only the command line is used,
+// as a user would. Skips when the setup cache (scripts/setup) or dlib's model is absent.
+// FERI_TEST_KEEP keeps the files, with the vertices beside the tracked landmarks.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -20,8 +22,10 @@
 #include <vector>
 
 #include "fap/fap.h"
-#include "tests/track/track_test_util.h"
+#include "feri/track/encode.h"
 #include "render/data_paths.h"
+#include "render/deform.h"
+#include "tests/track/track_test_util.h"
 
 namespace fs = std::filesystem;
 using feri::data::Item;
@@ -97,6 +101,10 @@ struct Figures {
   double r = 0, slope = 0, rms = 0;
   double rms_zero = 0;  // the RMS error of a tracker that outputs zeros
   double spread = 0;    // the standard deviation of the original
+  // Each half on its own: the renderer's own landmark vertices encoded as the tracker encodes
+  // its landmarks, against the original (the renderer and the encoder), and the second
+  // tracking against those (the tracker on the picture).
+  double render_r = 0, render_slope = 0, track_r = 0, track_slope = 0;
 };
 Figures compare(const std::vector<double>& a, const std::vector<double>& b) {
   const double n = double(a.size());
@@ -113,6 +121,43 @@ Figures compare(const std::vector<double>& a, const std::vector<double>& b) {
   f.rms_zero = std::sqrt(z / n);
   f.spread = std::sqrt(aa / n);
   return f;
+}
+
+// The renderer's landmark vertices in each frame of `s` on `face`, encoded as the tracker
+// encodes its landmarks (neutral frame 0): what a tracker that reads the mesh exactly gives.
+// With `keep`, the vertices are also written there as JSON (frames of 68 [x, y] in pixels),
+// to set beside the landmarks of `feri track --curves`.
+fap::Stream encode_mesh_landmarks(const feri::render::FaceModel& face, const fap::Stream& s, const fs::path& keep) {
+  const feri::render::Deformer deformer(face);
+  std::vector<int> vertex(feri::render::kNumLandmarks, -1);
+  for (size_t i = 0; i < face.mesh.vertices.size(); ++i)
+    if (face.mesh.vertices[i].landmark >= 0) vertex[size_t(face.mesh.vertices[i].landmark)] = int(i);
+  feri::Track t;
+  t.rate = {25, 1};
+  t.size = {face.photo.width, face.photo.height};
+  for (fap::Frame f : s.frames) {
+    for (int k = 3; k <= fap::kNumFaps; ++k)
+      if (!f.has(k)) f.set(k, 0);
+    const std::vector<cv::Point2f> v = deformer.deform(f);
+    feri::TrackedFrame& tf = t.frames.emplace_back();
+    tf.found = true;
+    for (int i : vertex) tf.landmarks.push_back(v[size_t(i)]);
+  }
+  if (!keep.empty()) {
+    std::ofstream o(keep);
+    o << "{\"frames\": [";
+    for (size_t i = 0; i < t.frames.size(); ++i) {
+      o << (i ? ",\n" : "") << "[";
+      for (size_t j = 0; j < t.frames[i].landmarks.size(); ++j)
+        o << (j ? ", " : "") << "[" << t.frames[i].landmarks[j].x << ", " << t.frames[i].landmarks[j].y << "]";
+      o << "]";
+    }
+    o << "]}\n";
+  }
+  fap::Stream out = s;
+  const feri::Encoded enc = feri::encode_track(t, 0);
+  for (size_t i = 0; i < s.frames.size(); ++i) out.frames[i] = enc.frames[i];
+  return out;
 }
 
 class RoundTripReal : public ::testing::Test {
@@ -171,6 +216,10 @@ class RoundTripReal : public ::testing::Test {
     const fap::Stream s = ramped(first, c);
     std::ofstream(d / "in.fap") << fap::write_string(s);
     const Face faces[] = {{"grace_hopper", ""}, {"franck_01829", "--face " + q(dir_ / "franck_01829.json")}};
+    auto face_model = [&](const Face& face) {
+      return face.render_args.empty() ? feri::render::default_face()
+                                      : feri::render::load_face_model(dir_ / "franck_01829.json");
+    };
     for (const Face& face : faces) {
       if (kSanitizer && face.render_args != "") continue;
       const fs::path v = d / (std::string(face.tag) + ".mp4"), back_path = d / (std::string(face.tag) + ".fap");
@@ -192,16 +241,30 @@ class RoundTripReal : public ::testing::Test {
         ADD_FAILURE() << face.tag << ": " << back.frames.size() << " frames tracked back of " << s.frames.size();
         continue;
       }
+      const fs::path mesh_json = curves.empty() ? fs::path() : d / (std::string(face.tag) + "-mesh.json");
+      const fap::Stream mesh = encode_mesh_landmarks(face_model(face), s, mesh_json);
       for (int k : kObservable) {
-        std::vector<double> a, b;
+        std::vector<double> a, b, m;
         bool complete = true;
         for (size_t i = kRamp; i < s.frames.size(); ++i) {
           complete = complete && back.frames[i].has(k) && std::isfinite(back.frames[i].value(k));
           a.push_back(s.frames[i].value(k));
           b.push_back(back.frames[i].value(k));
+          m.push_back(mesh.frames[i].value(k));
         }
         EXPECT_TRUE(complete) << c.tag << " on " << face.tag << ": FAP " << k << " missing or not finite";
-        if (complete) out[face.tag][k] = compare(a, b);
+        if (!complete) continue;
+        Figures f = compare(a, b);
+        const Figures rendered = compare(a, m), tracked = compare(m, b);
+        f.render_r = rendered.r, f.render_slope = rendered.slope, f.track_r = tracked.r, f.track_slope = tracked.slope;
+        out[face.tag][k] = f;
+        // The renderer's half shows the real motion: what the round trip loses beyond this is
+        // the tracker's. The eyelids' landmarks move about 0.8 of the lid middle in the
+        // renderer (fap-influence.tsv and the spline), the floor of the slope.
+        const std::string where = std::string(c.tag) + " on " + face.tag + ", the mesh's landmarks: FAP " + std::to_string(k);
+        EXPECT_GE(rendered.r, 0.9) << where;
+        EXPECT_GE(rendered.slope, 0.7) << where;
+        EXPECT_LE(rendered.slope, 1.25) << where;
       }
     }
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -212,12 +275,14 @@ class RoundTripReal : public ::testing::Test {
     std::printf("round trip %s, frames %d-%d (%.1f s of motion), %.1f s to track, render and track back\n", c.tag,
                 c.first, c.first + c.count - 1, c.count / 25.0, seconds);
     for (const auto& [face, figs] : out) {
-      std::printf("  on %s:\n  FAP name                       r      slope  rms    rms(0)  spread\n", face.c_str());
+      std::printf("  on %s:\n  FAP name                       r      slope  rms    rms(0)  spread | mesh r slope | tracker r slope\n",
+                  face.c_str());
       std::vector<double> rs;
       int good = 0;
       for (const auto& [k, f] : figs) {
-        std::printf("  %-3d %-24s %6.3f %6.2f %6.1f %7.1f %7.1f%s\n", k, fap::fap_info(k).name, f.r, f.slope, f.rms,
-                    f.rms_zero, f.spread, f.r >= 0.9 && f.slope >= 0.8 && f.slope <= 1.25 ? "" : "  *");
+        std::printf("  %-3d %-24s %6.3f %6.2f %6.1f %7.1f %7.1f | %6.3f %5.2f | %6.3f %5.2f%s\n", k, fap::fap_info(k).name,
+                    f.r, f.slope, f.rms, f.rms_zero, f.spread, f.render_r, f.render_slope, f.track_r, f.track_slope,
+                    f.r >= 0.9 && f.slope >= 0.8 && f.slope <= 1.25 ? "" : "  *");
         if (std::isfinite(f.r)) rs.push_back(f.r);
         good += f.r >= 0.9;
       }
