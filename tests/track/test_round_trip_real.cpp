@@ -260,7 +260,9 @@ class RoundTripReal : public ::testing::Test {
         out[face.tag][k] = f;
         // The renderer's half shows the real motion: what the round trip loses beyond this is
         // the tracker's. The eyelids' landmarks move about 0.8 of the lid middle in the
-        // renderer (fap-influence.tsv and the spline), the floor of the slope.
+        // renderer (fap-influence.tsv and the spline), the floor of the slope. Not on the
+        // sanitizer build's 2 s stretch, too short for figures.
+        if (kSanitizer) continue;
         const std::string where = std::string(c.tag) + " on " + face.tag + ", the mesh's landmarks: FAP " + std::to_string(k);
         EXPECT_GE(rendered.r, 0.9) << where;
         EXPECT_GE(rendered.slope, 0.7) << where;
