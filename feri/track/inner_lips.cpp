@@ -151,19 +151,19 @@ InnerLipEdges inner_lip_edges(const cv::Mat& ycc, const LipColour& upper, const 
 
 namespace {
 
-// The mouth's box in YCrCb (CV_32FC3), `below` pixels more under it, with a margin for the
-// 3-pixel columns and the bilinear samples; the landmarks in its pixels. False where the box
-// is too small to read.
+// The mouth's box in YCrCb (CV_32FC3), `below` pixels more under it and `above` over it,
+// with a margin for the 3-pixel columns and the bilinear samples; the landmarks in its
+// pixels. False where the box is too small to read.
 struct MouthPatch {
   cv::Mat ycc;
   cv::Point2f origin;
   std::vector<cv::Point2f> local;
 };
-bool mouth_patch(const cv::Mat& bgr, std::span<const cv::Point2f> lm, int below, MouthPatch& m) {
+bool mouth_patch(const cv::Mat& bgr, std::span<const cv::Point2f> lm, int below, int above, MouthPatch& m) {
   if (lm.size() != size_t(render::kNumLandmarks) || bgr.empty()) return false;
   std::vector<cv::Point2f> mouth(lm.begin() + 48, lm.begin() + 68);
   cv::Rect box = cv::boundingRect(mouth);
-  box.x -= 3, box.y -= 3, box.width += 6, box.height += 6 + below;
+  box.x -= 3, box.y -= 3 + above, box.width += 6, box.height += 6 + below + above;
   box &= cv::Rect(0, 0, bgr.cols, bgr.rows);
   if (box.width < 8 || box.height < 4) return false;
   cv::cvtColor(bgr(box), m.ycc, cv::COLOR_BGR2YCrCb);
@@ -178,7 +178,7 @@ bool mouth_patch(const cv::Mat& bgr, std::span<const cv::Point2f> lm, int below,
 
 void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& lm) {
   MouthPatch m;
-  if (!mouth_patch(bgr, lm, 0, m)) return;
+  if (!mouth_patch(bgr, lm, 0, 0, m)) return;
   const cv::Mat& ycc = m.ycc;
   const cv::Point2f o = m.origin;
   const LipColour upper = lip_colour(ycc, m.local, false), lower = lip_colour(ycc, m.local, true);
@@ -206,19 +206,20 @@ void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& lm) {
 
 namespace {
 
-// The lip-to-skin edge on the column x (the patch's pixels) from `top` down to `bottom`
-// (the image's): the colour furthest from the lip's in the scan's lower half is the skin's
-// (or the shadow under the lip), averaged over a pixel; the edge is where the colour passes
-// halfway from the lip's to that, the last place up from there (the scan may reach into the
-// mouth above the lip). NaN unless that colour lies kThreshold spreads from the lip's.
-float edge_below(const MouthPatch& m, const LipColour& lip, float x, float top, float bottom) {
+// The lip-to-skin edge on the column x (the patch's pixels), scanning from `from` (the
+// image's height on the lip's side) to `to` (the skin's): the colour furthest from the lip's
+// in the scan's half on the skin's side is the skin's (or the shadow beside the lip),
+// averaged over a pixel; the edge is where the colour passes halfway from the lip's to that,
+// the first place back from there (the scan may reach past the lip into the mouth). NaN
+// unless that colour lies `clear` spreads from the lip's.
+float lip_edge(const MouthPatch& m, const LipColour& lip, float x, float from, float to, float clear) {
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  if (!(bottom - top > 16 * kStep)) return nan;
-  const float y0 = top - m.origin.y;
+  if (!(std::fabs(to - from) > 16 * kStep)) return nan;
+  const float step = to > from ? kStep : -kStep, y0 = from - m.origin.y;
   std::vector<cv::Vec3f> c;
   std::vector<float> d;
-  for (float y = y0; y <= bottom - m.origin.y; y += kStep) {
-    c.push_back(sample(m.ycc, x, y));
+  for (int i = 0; float(i) * kStep <= std::fabs(to - from); ++i) {
+    c.push_back(sample(m.ycc, x, y0 + float(i) * step));
     d.push_back(lip.distance(c.back()));
   }
   const int n = int(c.size()), px = int(1 / kStep);
@@ -227,8 +228,8 @@ float edge_below(const MouthPatch& m, const LipColour& lip, float x, float top, 
   int count = 0;
   for (int i = std::max(0, peak - px / 2); i <= std::min(n - 1, peak + px / 2); ++i) skin += c[size_t(i)], ++count;
   skin /= float(count);
-  if (lip.distance(skin) < kThreshold) return nan;
-  // Each sample's place from the lip's colour (0) to the skin's (1); up from the skin, the
+  if (lip.distance(skin) < clear) return nan;
+  // Each sample's place from the lip's colour (0) to the skin's (1); back from the skin, the
   // first sample under halfway that stays under it for a pixel.
   const cv::Vec3f axis = skin - lip.mean;
   const float a2 = axis.dot(axis);
@@ -238,23 +239,27 @@ float edge_below(const MouthPatch& m, const LipColour& lip, float x, float top, 
     for (int k = a; k > a - px && under; --k) under = place(k) <= 0.5f;
     if (!under) continue;
     const float ta = place(a), tb = place(a + 1);
-    return m.origin.y + y0 + kStep * (float(a) + (0.5f - ta) / std::max(1e-6f, tb - ta));
+    return m.origin.y + y0 + step * (float(a) + (0.5f - ta) / std::max(1e-6f, tb - ta));
   }
   return nan;
 }
 
 }  // namespace
 
-std::array<float, 3> outer_lower_lip_edges(const cv::Mat& bgr, std::span<const cv::Point2f> lm, const std::array<float, 3>& top,
-                                           const std::array<float, 3>& bottom) {
+
+std::array<float, 3> outer_lip_edges(const cv::Mat& bgr, std::span<const cv::Point2f> lm, bool upper,
+                                     const std::array<float, 3>& from, const std::array<float, 3>& to, float clear) {
   const float nan = std::numeric_limits<float>::quiet_NaN();
   std::array<float, 3> e{nan, nan, nan};
   if (lm.size() != size_t(render::kNumLandmarks)) return e;
-  const float below = std::max({bottom[0], bottom[1], bottom[2]}) - lm[57].y;
+  // The mouth's box reaches the outer lip points; the scans go that much further.
+  const size_t first = upper ? 50 : 56, middle = first + 1;
+  const float beyond = upper ? lm[middle].y - std::min({to[0], to[1], to[2]}) : std::max({to[0], to[1], to[2]}) - lm[middle].y;
+  const int margin = int(std::ceil(std::max(0.f, beyond))) + 2;
   MouthPatch m;
-  if (!mouth_patch(bgr, lm, int(std::ceil(std::max(0.f, below))) + 2, m)) return e;
-  const LipColour lower = lip_colour(m.ycc, m.local, true);
-  for (size_t k = 0; k < 3; ++k) e[k] = edge_below(m, lower, m.local[56 + k].x, top[k], bottom[k]);
+  if (!mouth_patch(bgr, lm, upper ? 0 : margin, upper ? margin : 0, m)) return e;
+  const LipColour lip = lip_colour(m.ycc, m.local, !upper);
+  for (size_t k = 0; k < 3; ++k) e[k] = lip_edge(m, lip, m.local[first + k].x, from[k], to[k], clear);
   return e;
 }
 

@@ -1,5 +1,5 @@
 // The lip edges from colour (feri/track/inner_lips.cpp): dlib's inner lip points moved to
-// the lips' edges in the picture, the outer lower lip's edge under its middle, and the
+// the lips' edges in the picture, the outer lips' edges at their middles, and the
 // stabilised inner points moved towards their lips' bodies before encoding.
 #pragma once
 
@@ -37,13 +37,15 @@ InnerLipEdges inner_lip_edges(const cv::Mat& ycc, const LipColour& upper, const 
 // (within 1.5 spreads); not at all where the edges are less than 0.05 inter-ocular
 // distances apart (the line where closed lips meet), fully from 0.1 on.
 void refine_inner_lips(const cv::Mat& bgr, std::vector<cv::Point2f>& landmarks);
-// The outer lower lip's lower edge (lip to skin) on the columns of landmarks 56, 57 and 58
-// of 68 in `bgr`: the height in image pixels, scanning column k from top[k] down to
-// bottom[k], where the colour passes halfway from the lower lip's to the skin's below it.
-// NaN where the edge is not clear: the skin lies less than 3 of the lip colour's spreads
-// from it (a low-contrast lip in a small or soft picture), or no lip lies above it.
-std::array<float, 3> outer_lower_lip_edges(const cv::Mat& bgr, std::span<const cv::Point2f> landmarks,
-                                           const std::array<float, 3>& top, const std::array<float, 3>& bottom);
+// The outer lips' edges against the skin on three columns of 68 landmarks in `bgr`: the
+// lower lip's lower edge under 56, 57 and 58, or (upper) the upper lip's upper edge over 50,
+// 51 and 52. Column k is scanned from from[k] (a height on the lip) to to[k] (on the skin);
+// the edge is where the colour passes halfway from the lip's (sampled as lip_colour does) to
+// the skin's, in image pixels. NaN where it is not clear: the skin lies less than `clear`
+// of the lip colour's spreads from it (a low-contrast lip in a small or soft picture), or no
+// lip lies before it.
+std::array<float, 3> outer_lip_edges(const cv::Mat& bgr, std::span<const cv::Point2f> landmarks, bool upper,
+                                     const std::array<float, 3>& from, const std::array<float, 3>& to, float clear);
 // The inner lip middles and midpoints of stabilised landmarks (encode_track) moved towards
 // their lips' bodies: where each inner point would be had it moved from the neutral frame as
 // its outer counterpart did (the FAP of the same name with "_o": lower_t_midlip and

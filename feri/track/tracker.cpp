@@ -67,9 +67,13 @@ struct Tracker::Impl {
   // Per landmark, the height of its flow window's texture above it in the key frame
   // (lid_window_heights; zero but for the upper lids).
   std::vector<float> key_height;
-  // The lower lip in the key frame (key_lower_lip): its thickness at the middle, and how far
-  // the middle's edge lies below its midpoints' (NaN: the edges are not clear).
-  float key_lip_thickness = 0, key_lip_dent = std::numeric_limits<float>::quiet_NaN();
+  // The outer lips' middles in the key frame (key_lip_middles, kLipMiddles): each lip's
+  // thickness there, and how far the middle's edge lies below its neighbours' (NaN: the
+  // edges are not clear).
+  struct KeyLip {
+    float thickness = 0, dent = std::numeric_limits<float>::quiet_NaN();
+  };
+  std::array<KeyLip, 2> key_lip;
   int64_t frame = 0, since_verify = 0, since_predict = 0;
   int64_t detections = 0, predictions = 0;
 
@@ -315,32 +319,59 @@ struct Tracker::Impl {
     }
   }
 
-  // The outer lower lip's edges under its middle and midpoints (outer_lower_lip_edges), each
-  // column from 0.6 of the lip's thickness above its point to 0.8 below it; the middle's
-  // between the higher and the lower of its two guesses. Returns how far the middle's edge
-  // lies below the midpoints'.
-  static float lower_lip_dent(const cv::Mat& bgr, const std::vector<cv::Point2f>& l, float middle_high, float middle_low,
-                              float thickness) {
-    const float up = 0.6f * thickness, down = 0.8f * thickness;
-    const std::array<float, 3> e = outer_lower_lip_edges(bgr, l, {l[56].y - up, middle_high - up, l[58].y - up},
-                                                         {l[56].y + down, middle_low + down, l[58].y + down});
+  // An outer lip's middle between the points beside it (the lower lip's midpoints, the
+  // upper lip's peaks), the inner point that gives the lip's thickness there, and how far
+  // (lip colour spreads) the skin must lie from the lip for a frame's edges to be read.
+  // Whether a face shows clear lip edges is decided at the key frame, at kKeyClear (real
+  // lips lie nearer their skin). The lower lip declines below that on any frame: the flow
+  // loses a lower lip pulled down fast, and the scan then misses it. The upper lip's flow
+  // holds, but the contrast of its thin, soft edge wavers about kKeyClear from frame to
+  // frame (a smile), and declining on some frames stepped the point between the edge's
+  // place and the flow's.
+  struct LipMiddle {
+    size_t middle, side_a, side_b, inner;
+    bool upper;
+    float clear;
+  };
+  static constexpr float kKeyClear = 3;
+  static constexpr LipMiddle kLipMiddles[2] = {{57, 56, 58, 66, false, 3}, {51, 50, 52, 62, true, 1.5f}};
+  // The lip's edges against the skin (outer_lip_edges) on the columns of its middle and the
+  // points beside it, each from 0.6 of the lip's thickness into the lip to 0.8 out of it;
+  // the middle's over the span of its two guesses. Returns how far the middle's edge lies
+  // below the line of the others'.
+  static float lip_dent(const cv::Mat& bgr, const std::vector<cv::Point2f>& l, const LipMiddle& m, float high, float low,
+                        float thickness, float clear) {
+    const float in = 0.6f * thickness, out = 0.8f * thickness;
+    const std::array<float, 3> e =
+        m.upper ? outer_lip_edges(bgr, l, true, {l[m.side_a].y + in, low + in, l[m.side_b].y + in},
+                                  {l[m.side_a].y - out, high - out, l[m.side_b].y - out}, clear)
+                : outer_lip_edges(bgr, l, false, {l[m.side_a].y - in, high - in, l[m.side_b].y - in},
+                                  {l[m.side_a].y + out, low + out, l[m.side_b].y + out}, clear);
     return e[1] - 0.5f * (e[0] + e[2]);
   }
-  void key_lower_lip(const cv::Mat& bgr) {
-    key_lip_thickness = lm[57].y - lm[66].y;
-    key_lip_dent = lower_lip_dent(bgr, lm, lm[57].y, lm[57].y, key_lip_thickness);
+  void key_lip_middles(const cv::Mat& bgr) {
+    for (size_t k = 0; k < 2; ++k) {
+      const LipMiddle& m = kLipMiddles[k];
+      key_lip[k].thickness = std::fabs(lm[m.middle].y - lm[m.inner].y);
+      key_lip[k].dent = lip_dent(bgr, lm, m, lm[m.middle].y, lm[m.middle].y, key_lip[k].thickness, kKeyClear);
+    }
   }
-  // The outer lower lip's middle (57) placed by the picture (TrackOptions::lower_lip_edge):
-  // its midpoints' flow carries the lip, and the middle sits as far from their line as its
-  // edge does from theirs, against the key frame. Measured against the midpoints' edges, a
-  // head turn or nod, which shifts the edges from their landmarks alike, mostly cancels. Where the
-  // edges are not clear, the flow's point stays.
-  void place_lower_lip_middle(std::vector<cv::Point2f>& l, const cv::Mat& bgr) const {
-    if (!std::isfinite(key_lip_dent)) return;
+  // The outer lips' middles (57, 51) placed by the picture (TrackOptions::lip_edges): the
+  // points beside each carry the lip by their flow, and the middle sits as far from their
+  // line as its edge does from theirs, against the key frame. Measured against the others'
+  // edges, a head turn or nod, which shifts the edges from their landmarks alike, mostly
+  // cancels. Where the edges are not clear, the flow's point stays.
+  void place_lip_middles(std::vector<cv::Point2f>& l, const cv::Mat& bgr) const {
     const float scale = float(inter_ocular(l) / std::max(1e-3, inter_ocular(key_lm)));
-    const float body = 0.5f * (l[56].y + l[58].y) + (key_lm[57].y - 0.5f * (key_lm[56].y + key_lm[58].y)) * scale;
-    const float dent = lower_lip_dent(bgr, l, std::min(l[57].y, body), std::max(l[57].y, body), key_lip_thickness * scale);
-    if (std::isfinite(dent)) l[57].y = body + dent - key_lip_dent * scale;
+    for (size_t k = 0; k < 2; ++k) {
+      const LipMiddle& m = kLipMiddles[k];
+      if (!std::isfinite(key_lip[k].dent)) continue;
+      const float line = 0.5f * (l[m.side_a].y + l[m.side_b].y);
+      const float body = line + (key_lm[m.middle].y - 0.5f * (key_lm[m.side_a].y + key_lm[m.side_b].y)) * scale;
+      const float y = l[m.middle].y;
+      const float dent = lip_dent(bgr, l, m, std::min(y, body), std::max(y, body), key_lip[k].thickness * scale, m.clear);
+      if (std::isfinite(dent)) l[m.middle].y = body + dent - key_lip[k].dent * scale;
+    }
   }
 
   // Phase 3: fuse the flow with dlib's landmarks `d` (empty: flow only), correct the curve
@@ -383,7 +414,7 @@ struct Tracker::Impl {
           D -= corr;
         }
       }
-      if (opt.lower_lip_edge) place_lower_lip_middle(fused, bgr);
+      if (opt.lip_edges) place_lip_middles(fused, bgr);
       if (!d.empty()) {
         dlib_offset.resize(d.size());
         for (size_t i = 0; i < d.size(); ++i) dlib_offset[i] = fused[i] - d[i];
@@ -409,7 +440,7 @@ struct Tracker::Impl {
       key_pyr = f.pyr;
       key_lm = lm;
       key_height = lid_window_heights(f.pyr[0], lm, opt.flow_window);
-      key_lower_lip(bgr);
+      key_lip_middles(bgr);
     }
     out.found = true;
     out.unsmoothed = lm;

@@ -1,7 +1,8 @@
 // The frame-by-frame tracker: pyramidal Lucas-Kanade flow of the landmarks and of dense
 // points along the seven edge curves, fused with dlib's 68 landmarks
 // (render::LandmarkDetector), which correct the flow's drift; the inner lip points moved to
-// the lips' colour edges (refine_inner_lips); the outer lips between their corners' sides
+// the lips' colour edges (refine_inner_lips), the outer lips' middles to theirs against the
+// skin (TrackOptions::lip_edges); the outer lips between their corners' sides
 // and the eyelids also flow from the key frame (the frame of the last detection), which
 // carries no drift, the lids' windows on the lid rather than across its edge, the upper lids'
 // less the brows' lift (lid_windows.h); the curve
@@ -78,10 +79,11 @@ struct TrackOptions {
   // dlib's inner lip middles moved to the lips' edges in the picture (refine_inner_lips)
   // before they are fused.
   bool refine_lips = true;
-  // The outer lower lip's middle (57) placed by its edge against the skin, measured against
-  // its midpoints' edges, where the edges are clear: the renderer moves that vertex alone
-  // (FAP 52), a narrow dent in the lip's edge that dlib and the flow window average away.
-  bool lower_lip_edge = true;
+  // The outer lips' middles (57, 51) placed by their edges against the skin, measured
+  // against the edges beside them, where the edges are clear: the renderer moves each of
+  // those vertices alone (FAPs 52, 51), a narrow dent in the lip's edge that dlib and the
+  // flow window average away.
+  bool lip_edges = true;
   // Lucas-Kanade window side in pixels for the expression landmarks (brows, lids, lips; at
   // most 15, the pyramid's border); the jaw line, eye corners, nose and curves use 15.
   int flow_window = 9;

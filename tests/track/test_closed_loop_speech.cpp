@@ -57,8 +57,9 @@ void speech_loop(double hz, std::span<const Bar> bars) {
 //  - The upper lids (19, 20) read about 0.7 of their motion: the renderer moves 3.1/3.2's two
 //    lid landmarks about 0.8 of the FAP, and the tracker reads 0.8-1 of that, at slow rates
 //    too (geometry and the picture, not speed; TrackerOnRenderer.LidsAndBrowsFollowTheMesh).
-//  - The upper lip's middle (4, 51) reads only part of its motion: the dent lies between
-//    the lip's peaks (8.9, 8.10, landmarks 50 and 52), which no FAP moves.
+//  - The upper inner lip's middle (4) reads part of its motion: its edge over the teeth
+//    (62) reads about half of the dent, and encoding weighs it against the outer middle's
+//    motion (move_towards_lip_bodies).
 //  - At 4 Hz the corners read only part of theirs: the left corner's flow (54) slips off
 //    the corner and stays off, inside dlib's tolerance (flowing the corners from the key
 //    frame too keeps it on, but reads real motion worse: RoundTripReal).
@@ -70,8 +71,8 @@ TEST(ClosedLoopSpeech, At2Hz) {
                       {54, 25, 0.75},             // stretch_r_cornerlip_o
                       {5, 46, 0.75},              // raise_b_midlip
                       {52, 25, 0.88},             // raise_b_midlip_o
-                      {4, 48, 0.5},               // lower_t_midlip
-                      {51, 35, 0.6},              // lower_t_midlip_o
+                      {4, 44, 0.66},              // lower_t_midlip
+                      {51, 15, 0.88},             // lower_t_midlip_o
                       {19, 65, 0.65},             // close_t_l_eyelid
                       {20, 80, 0.6}};             // close_t_r_eyelid
   speech_loop(2, bars);
@@ -85,8 +86,8 @@ TEST(ClosedLoopSpeech, At4Hz) {
                       {54, 48, 0.7},              // stretch_r_cornerlip_o
                       {5, 46, 0.77},              // raise_b_midlip
                       {52, 32, 0.88},             // raise_b_midlip_o
-                      {4, 48, 0.45},              // lower_t_midlip
-                      {51, 40, 0.55},             // lower_t_midlip_o
+                      {4, 44, 0.66},              // lower_t_midlip
+                      {51, 16, 0.88},             // lower_t_midlip_o
                       {19, 98, 0.6},              // close_t_l_eyelid
                       {20, 92, 0.58}};            // close_t_r_eyelid
   speech_loop(4, bars);
@@ -106,10 +107,10 @@ TEST(ClosedLoopSpeech, RendererLandmarksEncodeBackAt4Hz) {
 
 // Then the tracker against those vertices: each moving lip landmark's motion from the
 // neutral frame, in pixels, as `feri track --curves` reads it and as the renderer moved it,
-// held to what is reached. The renderer moves the lower lip's middle (57) alone for FAP 52,
-// a narrow dent in the lip's lower edge that dlib's shape model and the flow window average
-// away: the point follows it by that edge against the skin (TrackOptions::lower_lip_edge),
-// as the inner lower lip (66) follows its edge over the teeth.
+// held to what is reached. The renderer moves the outer lips' middles (57, 51) alone for
+// FAPs 52 and 51, a narrow dent in the lip's edge that dlib's shape model and the flow
+// window average away: the points follow it by that edge against the skin
+// (TrackOptions::lip_edges), as the inner lower lip (66) follows its edge over the teeth.
 TEST(ClosedLoopSpeech, TrackerFollowsTheRenderersLipsAt4Hz) {
   if (std::string why; !closed_loop_available(why)) GTEST_SKIP() << why;
   const fs::path d = temp_dir() / "loop-speech-landmarks";
@@ -131,7 +132,7 @@ TEST(ClosedLoopSpeech, TrackerFollowsTheRenderersLipsAt4Hz) {
   // (54 y) steps off by a few pixels once and stays there.
   const Coord coords[] = {{8, true, 0.99, 0.92, 0.4},         {48, false, 0.92, 0.75, 3.0},
                           {54, false, 0.92, 0.65, 3.8, 0.7},  {48, true, 0.94, 0.9, 0.9},
-                          {54, true, 0.5, 0.6, 4.5, 1.6},     {51, true, 0.98, 0.6, 1.0},
+                          {54, true, 0.5, 0.6, 4.5, 1.6},     {51, true, 0.98, 0.9, 0.4},
                           {56, true, 0.98, 0.88, 0.7},        {57, true, 0.98, 0.92, 0.8},
                           {58, true, 0.95, 0.85, 1.2},        {62, true, 0.8, 0.4, 1.9, 1.0},
                           {65, true, 0.96, 0.9, 1.3},         {66, true, 0.94, 0.88, 1.9},

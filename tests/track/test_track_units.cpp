@@ -1,6 +1,6 @@
 // The tracker's stages on their own: the one-euro filter, the landmark map, the edge curves,
-// the head pose, the inner lips and the outer lower lip's edge. Tests that need dlib's model
-// or the default face skip with a message when they are absent.
+// the head pose, the inner lips and the outer lips' edges. Tests that need dlib's model or
+// the default face skip with a message when they are absent.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -353,36 +353,66 @@ TEST(InnerLips, ClosedMouthAndImageEdgesLeaveThePointsAlone) {
 
 // The lower lip of the synthetic mouth ends at row 45 over the skin; a dent raises its edge
 // under the middle (57, x 30) by 4 rows, as the renderer's FAP 52 does.
-TEST(OuterLowerLip, EdgesUnderTheMiddleAndMidpointsFromColour) {
+TEST(OuterLips, TheLowerLipsEdgeUnderItsMiddleAndMidpoints) {
   SyntheticMouth m(25, 40);
   const std::array<float, 3> top{39, 39, 39}, bottom{53.5f, 53.5f, 53.5f};
-  std::array<float, 3> e = feri::outer_lower_lip_edges(m.bgr, m.lm, top, bottom);
+  std::array<float, 3> e = feri::outer_lip_edges(m.bgr, m.lm, false, top, bottom, 3);
   for (size_t k = 0; k < 3; ++k) EXPECT_NEAR(e[k], 45.5, 0.3) << k;  // between rows 45 and 46
   m.bgr(cv::Rect(27, 42, 7, 4)).setTo(cv::Scalar(150, 170, 210));
-  e = feri::outer_lower_lip_edges(m.bgr, m.lm, top, bottom);
+  e = feri::outer_lip_edges(m.bgr, m.lm, false, top, bottom, 3);
   EXPECT_NEAR(e[1], 41.5, 0.3);
   EXPECT_NEAR(e[0], 45.5, 0.3);
   EXPECT_NEAR(e[2], 45.5, 0.3);
   // The skin below the dent a little darker (a shadow under the lip): the edge holds.
   m.bgr.rowRange(50, 60).setTo(cv::Scalar(120, 140, 180));
-  EXPECT_NEAR(feri::outer_lower_lip_edges(m.bgr, m.lm, top, bottom)[1], 41.5, 0.3);
+  EXPECT_NEAR(feri::outer_lip_edges(m.bgr, m.lm, false, top, bottom, 3)[1], 41.5, 0.3);
 }
 
-TEST(OuterLowerLip, NoClearEdgeNoReading) {
+TEST(OuterLips, TheUpperLipsEdgeOverItsMiddleAndPeaks) {
+  // The upper lip starts at row 20 under the skin; a dent lowers its edge over the middle
+  // (51, x 30) by 4 rows, as the renderer's FAP 51 does.
+  SyntheticMouth m(25, 40);
+  const std::array<float, 3> from{25, 25, 25}, to{12, 12, 12};
+  std::array<float, 3> e = feri::outer_lip_edges(m.bgr, m.lm, true, from, to, 3);
+  for (size_t k = 0; k < 3; ++k) EXPECT_NEAR(e[k], 19.5, 0.3) << k;  // between rows 19 and 20
+  m.bgr(cv::Rect(27, 20, 7, 4)).setTo(cv::Scalar(150, 170, 210));
+  e = feri::outer_lip_edges(m.bgr, m.lm, true, from, to, 3);
+  EXPECT_NEAR(e[1], 23.5, 0.3);
+  EXPECT_NEAR(e[0], 19.5, 0.3);
+  EXPECT_NEAR(e[2], 19.5, 0.3);
+}
+
+TEST(OuterLips, TheUpperLipsEdgeAtLowContrastReadOnlyWhereAsked) {
+  // The skin over the upper lip 2.4 of the lip colour's spreads from it (17 levels lighter):
+  // the contrast of a thin, soft upper lip on a smile, which wavers about 3 from frame to
+  // frame. At 3 spreads (the key frame's test) no reading; at 1.5 (the upper lip's test on
+  // the frames after a clear key frame) the edge, where a clearer skin puts it.
+  SyntheticMouth m(25, 40);
+  m.bgr.rowRange(0, 20).setTo(cv::Scalar(107, 107, 187));
+  const std::array<float, 3> from{25, 25, 25}, to{12, 12, 12};
+  for (float e : feri::outer_lip_edges(m.bgr, m.lm, true, from, to, 3)) EXPECT_TRUE(std::isnan(e));
+  const std::array<float, 3> e = feri::outer_lip_edges(m.bgr, m.lm, true, from, to, 1.5f);
+  for (size_t k = 0; k < 3; ++k) EXPECT_NEAR(e[k], 19.5, 0.3) << k;
+  // Skin nearer still (within 1.5 spreads): no reading at 1.5 either.
+  m.bgr.rowRange(0, 20).setTo(cv::Scalar(99, 99, 179));
+  for (float e1 : feri::outer_lip_edges(m.bgr, m.lm, true, from, to, 1.5f)) EXPECT_TRUE(std::isnan(e1));
+}
+
+TEST(OuterLips, NoClearEdgeNoReading) {
   // Skin within 3 spreads of the lip's colour (a soft, low-contrast lip): no reading.
   SyntheticMouth m(25, 40);
   m.bgr.rowRange(46, 60).setTo(cv::Scalar(104, 109, 189));
   const std::array<float, 3> top{39, 39, 39}, bottom{53.5f, 53.5f, 53.5f};
-  for (float e : feri::outer_lower_lip_edges(m.bgr, m.lm, top, bottom)) EXPECT_TRUE(std::isnan(e));
+  for (float e : feri::outer_lip_edges(m.bgr, m.lm, false, top, bottom, 3)) EXPECT_TRUE(std::isnan(e));
   // Lip all the way down the scan, a scan too short, a mouth outside the image, too few
   // landmarks: no reading, nothing throws.
   SyntheticMouth n(25, 40);
-  for (float e : feri::outer_lower_lip_edges(n.bgr, n.lm, {37, 37, 37}, {44, 44, 44})) EXPECT_TRUE(std::isnan(e));
-  for (float e : feri::outer_lower_lip_edges(n.bgr, n.lm, {44, 44, 44}, {47, 47, 47})) EXPECT_TRUE(std::isnan(e));
+  for (float e : feri::outer_lip_edges(n.bgr, n.lm, false, {37, 37, 37}, {44, 44, 44}, 3)) EXPECT_TRUE(std::isnan(e));
+  for (float e : feri::outer_lip_edges(n.bgr, n.lm, false, {44, 44, 44}, {47, 47, 47}, 3)) EXPECT_TRUE(std::isnan(e));
   for (auto& p : n.lm) p += cv::Point2f(500, 500);
-  for (float e : feri::outer_lower_lip_edges(n.bgr, n.lm, top, bottom)) EXPECT_TRUE(std::isnan(e));
+  for (float e : feri::outer_lip_edges(n.bgr, n.lm, false, top, bottom, 3)) EXPECT_TRUE(std::isnan(e));
   std::vector<cv::Point2f> few(10);
-  for (float e : feri::outer_lower_lip_edges(n.bgr, few, top, bottom)) EXPECT_TRUE(std::isnan(e));
+  for (float e : feri::outer_lip_edges(n.bgr, few, false, top, bottom, 3)) EXPECT_TRUE(std::isnan(e));
 }
 
 // The columns of the mouth: {inner upper, inner lower, outer upper, outer lower} landmarks of
