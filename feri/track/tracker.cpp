@@ -68,10 +68,10 @@ struct Tracker::Impl {
   // (lid_window_heights; zero but for the upper lids).
   std::vector<float> key_height;
   // The outer lips' middles in the key frame (key_lip_middles, kLipMiddles): each lip's
-  // thickness there, and how far the middle's edge lies below its neighbours' (NaN: the
-  // edges are not clear).
+  // thickness there, how far the middle's edge lies below its neighbours' (NaN: the edges
+  // are not clear), and how far the middle lies below its own edge.
   struct KeyLip {
-    float thickness = 0, dent = std::numeric_limits<float>::quiet_NaN();
+    float thickness = 0, dent = std::numeric_limits<float>::quiet_NaN(), below_edge = 0;
   };
   std::array<KeyLip, 2> key_lip;
   int64_t frame = 0, since_verify = 0, since_predict = 0;
@@ -337,30 +337,35 @@ struct Tracker::Impl {
   static constexpr LipMiddle kLipMiddles[2] = {{57, 56, 58, 66, false, 3}, {51, 50, 52, 62, true, 1.5f}};
   // The lip's edges against the skin (outer_lip_edges) on the columns of its middle and the
   // points beside it, each from 0.6 of the lip's thickness into the lip to 0.8 out of it;
-  // the middle's over the span of its two guesses. Returns how far the middle's edge lies
-  // below the line of the others'.
-  static float lip_dent(const cv::Mat& bgr, const std::vector<cv::Point2f>& l, const LipMiddle& m, float high, float low,
-                        float thickness, float clear) {
+  // the middle's over the span of its two guesses.
+  static std::array<float, 3> lip_edges(const cv::Mat& bgr, const std::vector<cv::Point2f>& l, const LipMiddle& m, float high,
+                                        float low, float thickness, float clear) {
     const float in = 0.6f * thickness, out = 0.8f * thickness;
-    const std::array<float, 3> e =
-        m.upper ? outer_lip_edges(bgr, l, true, {l[m.side_a].y + in, low + in, l[m.side_b].y + in},
-                                  {l[m.side_a].y - out, high - out, l[m.side_b].y - out}, clear)
-                : outer_lip_edges(bgr, l, false, {l[m.side_a].y - in, high - in, l[m.side_b].y - in},
-                                  {l[m.side_a].y + out, low + out, l[m.side_b].y + out}, clear);
-    return e[1] - 0.5f * (e[0] + e[2]);
+    return m.upper ? outer_lip_edges(bgr, l, true, {l[m.side_a].y + in, low + in, l[m.side_b].y + in},
+                                     {l[m.side_a].y - out, high - out, l[m.side_b].y - out}, clear)
+                   : outer_lip_edges(bgr, l, false, {l[m.side_a].y - in, high - in, l[m.side_b].y - in},
+                                     {l[m.side_a].y + out, low + out, l[m.side_b].y + out}, clear);
   }
+  // How far the middle's edge lies below the line of the others'.
+  static float dent(const std::array<float, 3>& e) { return e[1] - 0.5f * (e[0] + e[2]); }
   void key_lip_middles(const cv::Mat& bgr) {
     for (size_t k = 0; k < 2; ++k) {
       const LipMiddle& m = kLipMiddles[k];
-      key_lip[k].thickness = std::fabs(lm[m.middle].y - lm[m.inner].y);
-      key_lip[k].dent = lip_dent(bgr, lm, m, lm[m.middle].y, lm[m.middle].y, key_lip[k].thickness, kKeyClear);
+      const float y = lm[m.middle].y;
+      key_lip[k].thickness = std::fabs(y - lm[m.inner].y);
+      const std::array<float, 3> e = lip_edges(bgr, lm, m, y, y, key_lip[k].thickness, kKeyClear);
+      key_lip[k].dent = dent(e);
+      key_lip[k].below_edge = y - e[1];
     }
   }
-  // The outer lips' middles (57, 51) placed by the picture (TrackOptions::lip_edges): the
-  // points beside each carry the lip by their flow, and the middle sits as far from their
-  // line as its edge does from theirs, against the key frame. Measured against the others'
-  // edges, a head turn or nod, which shifts the edges from their landmarks alike, mostly
-  // cancels. Where the edges are not clear, the flow's point stays.
+  // The outer lips' middles (57, 51) placed by the picture (TrackOptions::lip_edges), where
+  // the edges of the middle and of the points beside it are clear; else the flow's point
+  // stays. The lower lip's midpoints carry the lip by their flow, and its middle sits as far
+  // from their line as its edge does from theirs, against the key frame: a head turn or nod,
+  // which shifts the edges from their landmarks alike, mostly cancels. The upper lip's
+  // middle sits at its own edge, as far from it as in the key frame: its peaks (50, 52),
+  // which no FAP moves, step by a pixel where dlib's answer for them shifts (a smile), and a
+  // line through them carried that into the middle.
   void place_lip_middles(std::vector<cv::Point2f>& l, const cv::Mat& bgr) const {
     const float scale = float(inter_ocular(l) / std::max(1e-3, inter_ocular(key_lm)));
     for (size_t k = 0; k < 2; ++k) {
@@ -369,8 +374,9 @@ struct Tracker::Impl {
       const float line = 0.5f * (l[m.side_a].y + l[m.side_b].y);
       const float body = line + (key_lm[m.middle].y - 0.5f * (key_lm[m.side_a].y + key_lm[m.side_b].y)) * scale;
       const float y = l[m.middle].y;
-      const float dent = lip_dent(bgr, l, m, std::min(y, body), std::max(y, body), key_lip[k].thickness * scale, m.clear);
-      if (std::isfinite(dent)) l[m.middle].y = body + dent - key_lip[k].dent * scale;
+      const std::array<float, 3> e = lip_edges(bgr, l, m, std::min(y, body), std::max(y, body), key_lip[k].thickness * scale, m.clear);
+      if (!std::isfinite(dent(e))) continue;
+      l[m.middle].y = m.upper ? e[1] + key_lip[k].below_edge * scale : body + dent(e) - key_lip[k].dent * scale;
     }
   }
 

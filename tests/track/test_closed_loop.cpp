@@ -184,8 +184,8 @@ TEST(ClosedLoop, SecondFileHoldsWhatIsReached) {
   //    averaging a feature with skin beside it that moves less. The nose keeps the 15 px
   //    window because franck's real frames are reproduced better with it.
   const Bar bars[] = {{3, 25, 0.9},                // open_jaw
-                      {4, 40, 0.7},                // lower_t_midlip
-                      {51, 20, 0.9},               // lower_t_midlip_o
+                      {4, 42, 0.65},               // lower_t_midlip
+                      {51, 25, 0.8},               // lower_t_midlip_o
                       {5, 61, 0.55, 0.85},         // raise_b_midlip
                       {52, 61, 0.6},               // raise_b_midlip_o
                       {8, 38, 0.5, 0.85},          // lower_t_lip_lm
@@ -246,11 +246,11 @@ TEST(ClosedLoop, InnerLipsApartFromTheOuterOnes) {
     fap::Stream back;
     render_and_track(s, d, back);
     if (HasFatalFailure()) return;
-    const Bar bars[] = {{51, 22, 0.82}, {52, 61, 0.6}, {55, 38, 0.55}, {56, 40, 0.6}, {57, 35, 0.75}, {58, 20, 0.8}};
+    const Bar bars[] = {{51, 30, 0.72}, {52, 61, 0.6}, {55, 38, 0.55}, {56, 40, 0.6}, {57, 35, 0.75}, {58, 20, 0.8}};
     expect_recovered(s, back, bars, "outer lips alone");
     // The inner lips, still in the file, follow their bodies partly (the upper one the more
     // for its outer middle, 51, being read at its size).
-    const std::pair<int, double> still[] = {{4, 56}, {5, 60}, {8, 35}, {9, 50}, {10, 75}, {11, 65}};
+    const std::pair<int, double> still[] = {{4, 50}, {5, 60}, {8, 35}, {9, 50}, {10, 75}, {11, 65}};
     for (const auto& [k, bar] : still) {
       double rms = 0;
       for (const fap::Frame& f : back.frames) rms += f.value(k) * f.value(k);

@@ -71,8 +71,8 @@ TEST(ClosedLoopSpeech, At2Hz) {
                       {54, 25, 0.75},             // stretch_r_cornerlip_o
                       {5, 46, 0.75},              // raise_b_midlip
                       {52, 25, 0.88},             // raise_b_midlip_o
-                      {4, 44, 0.66},              // lower_t_midlip
-                      {51, 15, 0.88},             // lower_t_midlip_o
+                      {4, 46, 0.63},              // lower_t_midlip
+                      {51, 20, 0.82},             // lower_t_midlip_o
                       {19, 65, 0.65},             // close_t_l_eyelid
                       {20, 80, 0.6}};             // close_t_r_eyelid
   speech_loop(2, bars);
@@ -86,8 +86,8 @@ TEST(ClosedLoopSpeech, At4Hz) {
                       {54, 48, 0.7},              // stretch_r_cornerlip_o
                       {5, 46, 0.77},              // raise_b_midlip
                       {52, 32, 0.88},             // raise_b_midlip_o
-                      {4, 44, 0.66},              // lower_t_midlip
-                      {51, 16, 0.88},             // lower_t_midlip_o
+                      {4, 46, 0.62},              // lower_t_midlip
+                      {51, 22, 0.8},              // lower_t_midlip_o
                       {19, 98, 0.6},              // close_t_l_eyelid
                       {20, 92, 0.58}};            // close_t_r_eyelid
   speech_loop(4, bars);
@@ -132,7 +132,7 @@ TEST(ClosedLoopSpeech, TrackerFollowsTheRenderersLipsAt4Hz) {
   // (54 y) steps off by a few pixels once and stays there.
   const Coord coords[] = {{8, true, 0.99, 0.92, 0.4},         {48, false, 0.92, 0.75, 3.0},
                           {54, false, 0.92, 0.65, 3.8, 0.7},  {48, true, 0.94, 0.9, 0.9},
-                          {54, true, 0.5, 0.6, 4.5, 1.6},     {51, true, 0.98, 0.9, 0.4},
+                          {54, true, 0.5, 0.6, 4.5, 1.6},     {51, true, 0.98, 0.8, 0.5},
                           {56, true, 0.98, 0.88, 0.7},        {57, true, 0.98, 0.92, 0.8},
                           {58, true, 0.95, 0.85, 1.2},        {62, true, 0.8, 0.4, 1.9, 1.0},
                           {65, true, 0.96, 0.9, 1.3},         {66, true, 0.94, 0.88, 1.9},
