@@ -246,7 +246,6 @@ float lip_edge(const MouthPatch& m, const LipColour& lip, float x, float from, f
 
 }  // namespace
 
-
 std::array<float, 3> outer_lip_edges(const cv::Mat& bgr, std::span<const cv::Point2f> lm, bool upper,
                                      const std::array<float, 3>& from, const std::array<float, 3>& to, float clear) {
   const float nan = std::numeric_limits<float>::quiet_NaN();

@@ -79,10 +79,10 @@ struct TrackOptions {
   // dlib's inner lip middles moved to the lips' edges in the picture (refine_inner_lips)
   // before they are fused.
   bool refine_lips = true;
-  // The outer lips' middles (57, 51) placed by their edges against the skin, measured
-  // against the edges beside them, where the edges are clear: the renderer moves each of
-  // those vertices alone (FAPs 52, 51), a narrow dent in the lip's edge that dlib and the
-  // flow window average away.
+  // The outer lips' middles (57, 51) placed by their edges against the skin where the
+  // edges are clear (Tracker::Impl::place_lip_middles): the renderer moves each of those
+  // vertices alone (FAPs 52, 51), a narrow dent in the lip's edge that dlib and the flow
+  // window average away.
   bool lip_edges = true;
   // Lucas-Kanade window side in pixels for the expression landmarks (brows, lids, lips; at
   // most 15, the pyramid's border); the jaw line, eye corners, nose and curves use 15.
