@@ -385,6 +385,7 @@ struct Tracker::Impl {
   TrackedFrame finish(Flow& f, const std::vector<cv::Point2f>& d, const cv::Mat& bgr, bool lost) {
     TrackedFrame out;
     if (tracking && !lost) {
+      if (opt.keep_stages) out.flow = f.flow, out.dlib = d;
       std::vector<cv::Point2f> fused = f.flow;
       if (!d.empty()) {
         const double iod = std::max(1e-3, inter_ocular(d));

@@ -84,6 +84,9 @@ struct TrackOptions {
   // vertices alone (FAPs 52, 51), a narrow dent in the lip's edge that dlib and the flow
   // window average away.
   bool lip_edges = true;
+  // Keep each frame's flow and dlib landmarks in TrackedFrame (to tell which stage a
+  // landmark's error comes from; off, they would double what a long video's track holds).
+  bool keep_stages = false;
   // Lucas-Kanade window side in pixels for the expression landmarks (brows, lids, lips; at
   // most 15, the pyramid's border); the jaw line, eye corners, nose and curves use 15.
   int flow_window = 9;
@@ -100,6 +103,9 @@ struct TrackedFrame {
   bool detected = false;  // the full-frame detector ran on this frame
   std::vector<cv::Point2f> landmarks;  // 68, image pixels, smoothed
   std::vector<cv::Point2f> unsmoothed; // 68: the fused landmarks before smoothing
+  // What the fusion started from (TrackOptions::keep_stages; else empty): the flow's
+  // landmarks and dlib's (empty on a detection's frame, dlib's also where it did not run).
+  std::vector<cv::Point2f> flow, dlib;
   render::CurvePoints curves;          // dense edge curves, image pixels
   HeadPose pose;
 };

@@ -7,3 +7,4 @@ feri_test(test_closed_loop SOURCES test_closed_loop.cpp LIBS feri_model LABELS s
 feri_test(test_closed_loop_speech SOURCES test_closed_loop_speech.cpp LIBS feri_model LABELS slow)
 feri_test(test_round_trip_real SOURCES test_round_trip_real.cpp LIBS feri_model LABELS slow TIMEOUT 1800)
 feri_test(test_tracker_on_renderer SOURCES test_tracker_on_renderer.cpp LIBS feri_model LABELS slow)
+feri_test(test_render_sensitivity SOURCES test_render_sensitivity.cpp LIBS feri_model LABELS slow)
