@@ -60,7 +60,7 @@ inline void render_and_track(const fap::Stream& s, const fs::path& d, fap::Strea
 }
 
 // The renderer's own landmark vertices (render::Deformer) in each frame of `s` on the
-// default face, in the video's pixels: where a perfect tracker would find dlib's landmarks.
+// face, in the video's pixels: where a perfect tracker would find dlib's landmarks.
 inline std::vector<std::vector<cv::Point2f>> renderer_landmarks(const RendererFace& rf, const fap::Stream& s) {
   const feri::render::Deformer dfm(rf.face);
   std::vector<std::vector<cv::Point2f>> out;
@@ -77,8 +77,7 @@ inline std::vector<std::vector<cv::Point2f>> renderer_landmarks(const RendererFa
 
 // Those vertices encoded as the tracker encodes its landmarks (neutral frame 0): what the
 // tracker reads with perfect landmarks, apart from the picture.
-inline fap::Stream encode_renderer_landmarks(const fap::Stream& s) {
-  const RendererFace rf = renderer_face();
+inline fap::Stream encode_renderer_landmarks(const fap::Stream& s, const RendererFace& rf = renderer_face()) {
   feri::Track t;
   t.rate = {25, 1};
   t.size = {rf.face.photo.width, rf.face.photo.height};

@@ -22,10 +22,8 @@
 #include <vector>
 
 #include "fap/fap.h"
-#include "feri/track/encode.h"
 #include "render/data_paths.h"
-#include "render/deform.h"
-#include "tests/track/track_test_util.h"
+#include "tests/track/closed_loop_util.h"
 
 namespace fs = std::filesystem;
 using feri::data::Item;
@@ -123,41 +121,17 @@ Figures compare(const std::vector<double>& a, const std::vector<double>& b) {
   return f;
 }
 
-// The renderer's landmark vertices in each frame of `s` on `face`, encoded as the tracker
-// encodes its landmarks (neutral frame 0): what a tracker that reads the mesh exactly gives.
-// With `keep`, the vertices are also written there as JSON (frames of 68 [x, y] in pixels),
-// to set beside the landmarks of `feri track --curves`.
-fap::Stream encode_mesh_landmarks(const feri::render::FaceModel& face, const fap::Stream& s, const fs::path& keep) {
-  const feri::render::Deformer deformer(face);
-  std::vector<int> vertex(feri::render::kNumLandmarks, -1);
-  for (size_t i = 0; i < face.mesh.vertices.size(); ++i)
-    if (face.mesh.vertices[i].landmark >= 0) vertex[size_t(face.mesh.vertices[i].landmark)] = int(i);
-  feri::Track t;
-  t.rate = {25, 1};
-  t.size = {face.photo.width, face.photo.height};
-  for (fap::Frame f : s.frames) {
-    for (int k = 3; k <= fap::kNumFaps; ++k)
-      if (!f.has(k)) f.set(k, 0);
-    const std::vector<cv::Point2f> v = deformer.deform(f);
-    feri::TrackedFrame& tf = t.frames.emplace_back();
-    tf.found = true;
-    for (int i : vertex) tf.landmarks.push_back(v[size_t(i)]);
+// Landmarks per frame as JSON (frames of 68 [x, y] in pixels), to set beside the landmarks
+// of `feri track --curves`.
+void write_landmarks(const fs::path& path, const std::vector<std::vector<cv::Point2f>>& frames) {
+  std::ofstream o(path);
+  o << "{\"frames\": [";
+  for (size_t i = 0; i < frames.size(); ++i) {
+    o << (i ? ",\n" : "") << "[";
+    for (size_t j = 0; j < frames[i].size(); ++j) o << (j ? ", " : "") << "[" << frames[i][j].x << ", " << frames[i][j].y << "]";
+    o << "]";
   }
-  if (!keep.empty()) {
-    std::ofstream o(keep);
-    o << "{\"frames\": [";
-    for (size_t i = 0; i < t.frames.size(); ++i) {
-      o << (i ? ",\n" : "") << "[";
-      for (size_t j = 0; j < t.frames[i].landmarks.size(); ++j)
-        o << (j ? ", " : "") << "[" << t.frames[i].landmarks[j].x << ", " << t.frames[i].landmarks[j].y << "]";
-      o << "]";
-    }
-    o << "]}\n";
-  }
-  fap::Stream out = s;
-  const feri::Encoded enc = feri::encode_track(t, 0);
-  for (size_t i = 0; i < s.frames.size(); ++i) out.frames[i] = enc.frames[i];
-  return out;
+  o << "]}\n";
 }
 
 class RoundTripReal : public ::testing::Test {
@@ -241,8 +215,9 @@ class RoundTripReal : public ::testing::Test {
         ADD_FAILURE() << face.tag << ": " << back.frames.size() << " frames tracked back of " << s.frames.size();
         continue;
       }
-      const fs::path mesh_json = curves.empty() ? fs::path() : d / (std::string(face.tag) + "-mesh.json");
-      const fap::Stream mesh = encode_mesh_landmarks(face_model(face), s, mesh_json);
+      const track_test::RendererFace rf = track_test::renderer_face(face_model(face));
+      const fap::Stream mesh = track_test::encode_renderer_landmarks(s, rf);
+      if (!curves.empty()) write_landmarks(d / (std::string(face.tag) + "-mesh.json"), track_test::renderer_landmarks(rf, s));
       for (int k : kObservable) {
         std::vector<double> a, b, m;
         bool complete = true;

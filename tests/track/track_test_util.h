@@ -11,6 +11,7 @@
 #include <numeric>
 #include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "feri/track/tracker.h"
@@ -72,18 +73,19 @@ inline std::set<std::string> listing(const fs::path& d) {
   return s;
 }
 
-// The default face (fitted once and cached) and, per dlib landmark, its mesh vertex (-1 for
-// none): what the renderer moves where the tracker reads the landmarks.
+// A face (by default the default face, fitted once and cached) and, per dlib landmark, its
+// mesh vertex (-1 for none): what the renderer moves where the tracker reads the landmarks.
 struct RendererFace {
   feri::render::FaceModel face;
   std::vector<int> vertex = std::vector<int>(68, -1);
 };
-inline RendererFace renderer_face() {
-  RendererFace r{feri::render::default_face()};
+inline RendererFace renderer_face(feri::render::FaceModel face) {
+  RendererFace r{std::move(face)};
   for (size_t i = 0; i < r.face.mesh.vertices.size(); ++i)
     if (r.face.mesh.vertices[i].landmark >= 0) r.vertex[size_t(r.face.mesh.vertices[i].landmark)] = int(i);
   return r;
 }
+inline RendererFace renderer_face() { return renderer_face(feri::render::default_face()); }
 
 
 }  // namespace track_test
