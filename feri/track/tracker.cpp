@@ -340,11 +340,11 @@ struct Tracker::Impl {
   // the middle's over the span of its two guesses.
   static std::array<float, 3> lip_edges(const cv::Mat& bgr, const std::vector<cv::Point2f>& l, const LipMiddle& m, float high,
                                         float low, float thickness, float clear) {
-    const float in = 0.6f * thickness, out = 0.8f * thickness;
-    return m.upper ? outer_lip_edges(bgr, l, true, {l[m.side_a].y + in, low + in, l[m.side_b].y + in},
-                                     {l[m.side_a].y - out, high - out, l[m.side_b].y - out}, clear)
-                   : outer_lip_edges(bgr, l, false, {l[m.side_a].y - in, high - in, l[m.side_b].y - in},
-                                     {l[m.side_a].y + out, low + out, l[m.side_b].y + out}, clear);
+    const float skin = m.upper ? -1.f : 1.f;  // the skin's side of the lip, in image y
+    const float in = -skin * 0.6f * thickness, out = skin * 0.8f * thickness;
+    const float lip_end = m.upper ? low : high, skin_end = m.upper ? high : low;
+    return outer_lip_edges(bgr, l, m.upper, {l[m.side_a].y + in, lip_end + in, l[m.side_b].y + in},
+                           {l[m.side_a].y + out, skin_end + out, l[m.side_b].y + out}, clear);
   }
   // How far the middle's edge lies below the line of the others'.
   static float dent(const std::array<float, 3>& e) { return e[1] - 0.5f * (e[0] + e[2]); }
@@ -375,8 +375,9 @@ struct Tracker::Impl {
       const float body = line + (key_lm[m.middle].y - 0.5f * (key_lm[m.side_a].y + key_lm[m.side_b].y)) * scale;
       const float y = l[m.middle].y;
       const std::array<float, 3> e = lip_edges(bgr, l, m, std::min(y, body), std::max(y, body), key_lip[k].thickness * scale, m.clear);
-      if (!std::isfinite(dent(e))) continue;
-      l[m.middle].y = m.upper ? e[1] + key_lip[k].below_edge * scale : body + dent(e) - key_lip[k].dent * scale;
+      const float d = dent(e);
+      if (!std::isfinite(d)) continue;
+      l[m.middle].y = m.upper ? e[1] + key_lip[k].below_edge * scale : body + d - key_lip[k].dent * scale;
     }
   }
 
