@@ -75,13 +75,13 @@ inline std::vector<std::vector<cv::Point2f>> renderer_landmarks(const RendererFa
   return out;
 }
 
-// Those vertices encoded as the tracker encodes its landmarks (neutral frame 0): what the
-// tracker reads with perfect landmarks, apart from the picture.
-inline fap::Stream encode_renderer_landmarks(const fap::Stream& s, const RendererFace& rf = renderer_face()) {
+// Landmarks of every frame of `s` (in a picture of `size`) encoded as the tracker encodes
+// its own (neutral frame 0).
+inline fap::Stream encode_landmarks(std::vector<std::vector<cv::Point2f>> landmarks, cv::Size size, const fap::Stream& s) {
   feri::Track t;
   t.rate = {25, 1};
-  t.size = {rf.face.photo.width, rf.face.photo.height};
-  for (auto& lm : renderer_landmarks(rf, s)) {
+  t.size = size;
+  for (auto& lm : landmarks) {
     feri::TrackedFrame tf;
     tf.found = true;
     tf.landmarks = std::move(lm);
@@ -91,6 +91,12 @@ inline fap::Stream encode_renderer_landmarks(const fap::Stream& s, const Rendere
   fap::Stream back = s;
   for (size_t i = 0; i < s.frames.size(); ++i) back.frames[i] = enc.frames[i];
   return back;
+}
+
+// The renderer's vertices so encoded: what the tracker reads with perfect landmarks, apart
+// from the picture.
+inline fap::Stream encode_renderer_landmarks(const fap::Stream& s, const RendererFace& rf = renderer_face()) {
+  return encode_landmarks(renderer_landmarks(rf, s), {rf.face.photo.width, rf.face.photo.height}, s);
 }
 
 inline bool closed_loop_available(std::string& why) {

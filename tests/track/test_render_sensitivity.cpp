@@ -91,21 +91,12 @@ Tracking track_render(const Rendered& r, const fs::path& video, int crf, const s
   return t;
 }
 
-double correlation(const std::vector<double>& a, const std::vector<double>& b) {
-  const double n = double(a.size());
-  const double ma = std::accumulate(a.begin(), a.end(), 0.0) / n, mb = std::accumulate(b.begin(), b.end(), 0.0) / n;
-  double ab = 0, aa = 0, bb = 0;
-  for (size_t i = 0; i < a.size(); ++i) ab += (a[i] - ma) * (b[i] - mb), aa += (a[i] - ma) * (a[i] - ma), bb += (b[i] - mb) * (b[i] - mb);
-  return ab / std::sqrt(aa * bb);
-}
-
 // A stage's landmarks in frame i of a tracking (empty: the stage did not run there).
 using Stage = std::function<const std::vector<cv::Point2f>&(const Tracking&, size_t)>;
 struct NamedStage {
   const char* name;
   Stage get;
 };
-const std::vector<cv::Point2f> kNone;
 const NamedStage kStages[] = {
     {"flow", [](const Tracking& t, size_t i) -> const auto& { return t.track.frames[i].flow; }},
     {"dlib", [](const Tracking& t, size_t i) -> const auto& { return t.track.frames[i].dlib; }},
@@ -123,6 +114,9 @@ void print_stages(const Tracking& a, const Tracking& b, const Rendered& r, bool 
   for (const NamedStage& st : kStages) {
     std::printf("stage %-10s lm: max|A-B| @frame  rmsA rmsB (IOD, displacement vs the truth)\n", st.name);
     static const size_t first = std::getenv("FERI_SENS_FROM") ? size_t(std::atoi(std::getenv("FERI_SENS_FROM"))) : 48;
+    // Frame 0's landmarks of the stage, or the fused ones where it did not run there.
+    const auto& a0 = st.get(a, 0).empty() ? a.track.frames[0].unsmoothed : st.get(a, 0);
+    const auto& b0 = st.get(b, 0).empty() ? b.track.frames[0].unsmoothed : st.get(b, 0);
     for (size_t l = first; l < 68; ++l) {
       double worst = 0, ea = 0, eb = 0;
       size_t at = 0, m = 0;
@@ -131,11 +125,8 @@ void print_stages(const Tracking& a, const Tracking& b, const Rendered& r, bool 
         if (pa.empty() || pb.empty()) continue;
         const double d = cv::norm(pa[l] - pb[l]) / iod;
         if (d > worst) worst = d, at = i;
-        const auto &a0 = a.track.frames[0].unsmoothed, &b0 = b.track.frames[0].unsmoothed;
         const cv::Point2f dt = r.truth[i][l] - r.truth[0][l];
-        const cv::Point2f ref_a = st.get(a, 0).empty() ? a0[l] : st.get(a, 0)[l];
-        const cv::Point2f ref_b = st.get(b, 0).empty() ? b0[l] : st.get(b, 0)[l];
-        ea += std::pow(cv::norm(pa[l] - ref_a - dt) / iod, 2), eb += std::pow(cv::norm(pb[l] - ref_b - dt) / iod, 2);
+        ea += std::pow(cv::norm(pa[l] - a0[l] - dt) / iod, 2), eb += std::pow(cv::norm(pb[l] - b0[l] - dt) / iod, 2);
         ++m;
       }
       if (m == 0) continue;
@@ -221,11 +212,11 @@ TEST(RenderSensitivity, LipFapsHoldUnderAnInvisibleChange) {
   // The least r between the two trackings per FAP (xface joy's; regression guards a little
   // under what is reached). Two groups swing and have none, shortfalls of the tracker:
   // - the outer lower lip's middle (52, 57, 58): on a lip lowered fast both its flow and
-  //   dlib lose it (dlib under-reads it by about 0.1 IOD), and which of two wrong places
-  //   each render ends in swings r between the trackings from -0.3 to 0.5;
-  // - the inner lip corners (6, 7, 12, 13; r 0.87 down to -0.03): their windows take in the
-  //   mouth's opening, whose end slides along the lips' line, so their flow steps by a
-  //   different amount on each render and the fusion keeps the step within dlib_tolerance.
+  //   dlib lose it (dlib under-reads it), and which of two wrong places each render ends in
+  //   is chance;
+  // - the inner lip corners (6, 7, 12, 13): their windows take in the mouth's opening, whose
+  //   end slides along the lips' line, so their flow steps by a different amount on each
+  //   render and the fusion keeps the step within dlib_tolerance.
   const std::map<int, double> floors = {{3, 0.98},  {4, 0.93},  {5, 0.5},  {8, 0.9},   {9, 0.9},   {10, 0.55},
                                         {11, 0.55}, {19, 0.97}, {20, 0.97}, {51, 0.95}, {53, 0.95}, {54, 0.9},
                                         {55, 0.8},  {56, 0.9},  {59, 0.97}, {60, 0.75}};

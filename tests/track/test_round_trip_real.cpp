@@ -216,8 +216,9 @@ class RoundTripReal : public ::testing::Test {
         continue;
       }
       const track_test::RendererFace rf = track_test::renderer_face(face_model(face));
-      const fap::Stream mesh = track_test::encode_renderer_landmarks(s, rf);
-      if (!curves.empty()) write_landmarks(d / (std::string(face.tag) + "-mesh.json"), track_test::renderer_landmarks(rf, s));
+      const auto vertices = track_test::renderer_landmarks(rf, s);
+      if (!curves.empty()) write_landmarks(d / (std::string(face.tag) + "-mesh.json"), vertices);
+      const fap::Stream mesh = track_test::encode_landmarks(vertices, {rf.face.photo.width, rf.face.photo.height}, s);
       for (int k : kObservable) {
         std::vector<double> a, b, m;
         bool complete = true;

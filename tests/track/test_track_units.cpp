@@ -351,35 +351,36 @@ TEST(InnerLips, ClosedMouthAndImageEdgesLeaveThePointsAlone) {
   EXPECT_EQ(few.size(), 10u);
 }
 
-// The lower lip of the synthetic mouth ends at row 45 over the skin; a dent raises its edge
-// under the middle (57, x 30) by 4 rows, as the renderer's FAP 52 does.
+// A lip of the synthetic mouth scanned from `from` to `to` on its three columns: each edge
+// at `edge`; then the lip's colour painted over `dent` (the middle's column, x 27-33), as the
+// renderer's FAP 52 or 51 moves the middle alone: the middle's edge at `dented`, its
+// neighbours' where they were.
+static void expect_dent_read(SyntheticMouth& m, bool upper, float from, float to, float edge, cv::Rect dent, float dented) {
+  const std::array<float, 3> f{from, from, from}, t{to, to, to};
+  std::array<float, 3> e = feri::outer_lip_edges(m.bgr, m.lm, upper, f, t, 3);
+  for (size_t k = 0; k < 3; ++k) EXPECT_NEAR(e[k], edge, 0.3) << k;
+  m.bgr(dent).setTo(cv::Scalar(150, 170, 210));
+  e = feri::outer_lip_edges(m.bgr, m.lm, upper, f, t, 3);
+  EXPECT_NEAR(e[1], dented, 0.3);
+  EXPECT_NEAR(e[0], edge, 0.3);
+  EXPECT_NEAR(e[2], edge, 0.3);
+}
+
+// The lower lip of the synthetic mouth ends at row 45 over the skin (its edge between rows
+// 45 and 46); a dent lowers it under the middle (57) by 4 rows.
 TEST(OuterLips, TheLowerLipsEdgeUnderItsMiddleAndMidpoints) {
   SyntheticMouth m(25, 40);
-  const std::array<float, 3> top{39, 39, 39}, bottom{53.5f, 53.5f, 53.5f};
-  std::array<float, 3> e = feri::outer_lip_edges(m.bgr, m.lm, false, top, bottom, 3);
-  for (size_t k = 0; k < 3; ++k) EXPECT_NEAR(e[k], 45.5, 0.3) << k;  // between rows 45 and 46
-  m.bgr(cv::Rect(27, 42, 7, 4)).setTo(cv::Scalar(150, 170, 210));
-  e = feri::outer_lip_edges(m.bgr, m.lm, false, top, bottom, 3);
-  EXPECT_NEAR(e[1], 41.5, 0.3);
-  EXPECT_NEAR(e[0], 45.5, 0.3);
-  EXPECT_NEAR(e[2], 45.5, 0.3);
+  expect_dent_read(m, false, 39, 53.5f, 45.5f, cv::Rect(27, 42, 7, 4), 41.5f);
   // The skin below the dent a little darker (a shadow under the lip): the edge holds.
   m.bgr.rowRange(50, 60).setTo(cv::Scalar(120, 140, 180));
-  EXPECT_NEAR(feri::outer_lip_edges(m.bgr, m.lm, false, top, bottom, 3)[1], 41.5, 0.3);
+  EXPECT_NEAR(feri::outer_lip_edges(m.bgr, m.lm, false, {39, 39, 39}, {53.5f, 53.5f, 53.5f}, 3)[1], 41.5, 0.3);
 }
 
 TEST(OuterLips, TheUpperLipsEdgeOverItsMiddleAndPeaks) {
-  // The upper lip starts at row 20 under the skin; a dent lowers its edge over the middle
-  // (51, x 30) by 4 rows, as the renderer's FAP 51 does.
+  // The upper lip starts at row 20 under the skin (its edge between rows 19 and 20); a dent
+  // lowers it over the middle (51) by 4 rows.
   SyntheticMouth m(25, 40);
-  const std::array<float, 3> from{25, 25, 25}, to{12, 12, 12};
-  std::array<float, 3> e = feri::outer_lip_edges(m.bgr, m.lm, true, from, to, 3);
-  for (size_t k = 0; k < 3; ++k) EXPECT_NEAR(e[k], 19.5, 0.3) << k;  // between rows 19 and 20
-  m.bgr(cv::Rect(27, 20, 7, 4)).setTo(cv::Scalar(150, 170, 210));
-  e = feri::outer_lip_edges(m.bgr, m.lm, true, from, to, 3);
-  EXPECT_NEAR(e[1], 23.5, 0.3);
-  EXPECT_NEAR(e[0], 19.5, 0.3);
-  EXPECT_NEAR(e[2], 19.5, 0.3);
+  expect_dent_read(m, true, 25, 12, 19.5f, cv::Rect(27, 20, 7, 4), 23.5f);
 }
 
 TEST(OuterLips, TheUpperLipsEdgeAtLowContrastReadOnlyWhereAsked) {
